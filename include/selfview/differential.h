@@ -1,0 +1,358 @@
+// On-line update of cam_from_gripper by a differential camera motion,
+// paper section 4, eqs 11-17, and what goes beyond it: an exact SE(3) update,
+// Gauss-Newton iteration on the reprojection error, the motion covariance and
+// the Cramer-Rao bound on the TCP.
+//
+// The camera moves from C to C'. With the points C_p_i = cam_from_gripper *
+// G_p_i precalculated (eq 15), C'_p_i = Delta* C_p_i (eq 16) for the motion
+// vector xi = [delta_x delta_y delta_z d_x d_y d_z] (eq 12). All functions
+// here take the observations as distorted pixels and undistort them with the
+// camera model (eq 4) where the paper's equations want ideal coordinates.
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include <Eigen/Cholesky>
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <Eigen/Eigenvalues>
+
+#include "selfview/camera.h"
+#include "selfview/lie.h"
+
+namespace selfview {
+
+using Matrix26d = Eigen::Matrix<double, 2, 6>;
+
+enum class MotionStatus {
+  kOk,
+  kTooFewPoints,     ///< fewer than 3 correspondences: 6 unknowns need 2n >= 6 equations
+  kCollinear,        ///< the points are (nearly) collinear: rotation about their line unobservable
+  kIllConditioned,   ///< the equilibrated normal matrix is numerically singular
+  kProjectionFailed, ///< a point left the front of the camera during iteration
+  kNotConverged,     ///< Gauss-Newton hit its iteration limit without meeting the tolerance
+};
+
+inline const char* to_string(MotionStatus s) {
+  switch (s) {
+    case MotionStatus::kOk: return "ok";
+    case MotionStatus::kTooFewPoints: return "too few points";
+    case MotionStatus::kCollinear: return "collinear points";
+    case MotionStatus::kIllConditioned: return "ill-conditioned";
+    case MotionStatus::kProjectionFailed: return "projection failed";
+    case MotionStatus::kNotConverged: return "not converged";
+  }
+  return "unknown";
+}
+
+/// Eq 14: angular change delta (radians) and positional change d (metres).
+inline double angular_change(const Vector6d& xi) { return xi.head<3>().norm(); }
+inline double positional_change(const Vector6d& xi) { return xi.tail<3>().norm(); }
+
+/// Eq 17, the two rows of one point: for the precalculated camera point
+/// p = (x, y, z) (eq 15) and the undistorted image coordinates (X, Y) of the
+/// moved point relative to the principal point (pixels), returns A (2x6) and
+/// writes b so that A xi = b. With fx == fy == f this is the paper's matrix
+/// entry by entry; fx, fy enter the X and Y rows respectively.
+inline Matrix26d eq17_rows(double fx, double fy, const Eigen::Vector2d& XY, const Eigen::Vector3d& p,
+                           Eigen::Vector2d* b) {
+  const double X = XY.x(), Y = XY.y(), x = p.x(), y = p.y(), z = p.z();
+  Matrix26d A;
+  A << -X * y, fx * z + X * x, -fx * y, fx, 0.0, -X,  //
+      -fy * z - Y * y, Y * x, fy * x, 0.0, fy, -Y;
+  if (b) *b << -fx * x + X * z, -fy * y + Y * z;
+  return A;
+}
+
+struct DifferentialOptions {
+  /// Divide each point's rows by its depth z, so that the residual is in
+  /// (approximately) pixels and near and far points count alike. The paper
+  /// solves the unweighted system (false).
+  bool depth_weighted = false;
+  /// Smallest accepted reciprocal condition number of the column-equilibrated
+  /// normal matrix A^T A (i.e. cond(A) <= 1/sqrt(min_rcond)).
+  double min_rcond = 1e-12;
+  /// Points whose second principal spread is below this fraction of the
+  /// first are treated as collinear.
+  double min_collinearity = 1e-6;
+};
+
+struct MotionEstimate {
+  MotionStatus status = MotionStatus::kOk;
+  /// [delta_x delta_y delta_z d_x d_y d_z]: the motion C -> C' (eq 12), or for
+  /// the iterated solver motion_log of the exact motion.
+  Vector6d xi = Vector6d::Zero();
+  /// cam_new_from_cam as an exact rigid motion (motion_exp(xi)).
+  Eigen::Isometry3d cam_new_from_cam = Eigen::Isometry3d::Identity();
+  double rcond = 0.0;           ///< of the equilibrated normal matrix
+  double residual_rms_px = 0.0; ///< linear: eq-17 residual / f; iterated: reprojection rms
+  int iterations = 0;           ///< Gauss-Newton iterations (0 for the linear solve)
+  /// Covariance of xi (rad, m) when a noise level was given or estimable;
+  /// left-perturbation coordinates about cam_new_from_cam.
+  Matrix6d covariance = Matrix6d::Constant(std::numeric_limits<double>::quiet_NaN());
+  bool ok() const { return status == MotionStatus::kOk; }
+  double delta() const { return angular_change(xi); }  ///< eq 14, radians
+  double d() const { return positional_change(xi); }   ///< eq 14, metres
+};
+
+namespace detail {
+inline void check_sizes(size_t points, size_t pixels, const char* who) {
+  if (points != pixels)
+    throw std::invalid_argument(std::string(who) + ": " + std::to_string(points) +
+                                " points but " + std::to_string(pixels) + " pixels");
+}
+
+/// True when the points are (nearly) collinear or coincident.
+inline bool collinear(const std::vector<Eigen::Vector3d>& pts, double min_ratio) {
+  Eigen::Vector3d c = Eigen::Vector3d::Zero();
+  for (const auto& p : pts) c += p;
+  c /= double(pts.size());
+  Eigen::Matrix3d S = Eigen::Matrix3d::Zero();
+  for (const auto& p : pts) S += (p - c) * (p - c).transpose();
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(S, Eigen::EigenvaluesOnly);
+  const Eigen::Vector3d ev = es.eigenvalues().cwiseMax(0.0);  // ascending
+  return !(ev(2) > 0.0) || std::sqrt(ev(1) / ev(2)) < min_ratio;
+}
+
+/// Solves the symmetric positive (semi)definite system N x = g after Jacobi
+/// equilibration; returns the reciprocal condition estimate.
+inline double solve_equilibrated(const Matrix6d& N, const Vector6d& g, Vector6d* x,
+                                 Matrix6d* inverse = nullptr) {
+  const Vector6d d = N.diagonal().cwiseMax(std::numeric_limits<double>::min()).cwiseSqrt();
+  const Vector6d dinv = d.cwiseInverse();
+  const Matrix6d Ns = dinv.asDiagonal() * N * dinv.asDiagonal();
+  Eigen::LDLT<Matrix6d> ldlt(Ns);
+  if (ldlt.info() != Eigen::Success) return 0.0;
+  const double rc = ldlt.rcond();
+  *x = dinv.asDiagonal() * ldlt.solve(dinv.asDiagonal() * g);
+  if (inverse) *inverse = dinv.asDiagonal() * ldlt.solve(Matrix6d::Identity()) * dinv.asDiagonal();
+  return rc;
+}
+}  // namespace detail
+
+/// Eq 17 by least squares for n >= 3 points (the paper's linear differential
+/// motion). `points_in_cam` are the precalculated C_p_i (eq 15),
+/// `observed_px` the distorted pixels of the same points in the new image.
+/// Returns a status (never a silent garbage motion) for fewer than 3 points,
+/// collinear points or an ill-conditioned system. Throws on size mismatch.
+inline MotionEstimate solve_differential_motion(const CameraModel& cam,
+                                                const std::vector<Eigen::Vector3d>& points_in_cam,
+                                                const std::vector<Eigen::Vector2d>& observed_px,
+                                                const DifferentialOptions& options = {}) {
+  detail::check_sizes(points_in_cam.size(), observed_px.size(), "differential motion");
+  MotionEstimate est;
+  const size_t n = points_in_cam.size();
+  if (n < 3) {
+    est.status = MotionStatus::kTooFewPoints;
+    return est;
+  }
+  if (detail::collinear(points_in_cam, options.min_collinearity)) {
+    est.status = MotionStatus::kCollinear;
+    return est;
+  }
+  Matrix6d N = Matrix6d::Zero();
+  Vector6d g = Vector6d::Zero();
+  Eigen::Vector2d b;
+  for (size_t i = 0; i < n; ++i) {
+    const Eigen::Vector2d XY = undistorted_image_coords(cam, observed_px[i]);
+    Matrix26d A = eq17_rows(cam.fx, cam.fy, XY, points_in_cam[i], &b);
+    if (options.depth_weighted) {
+      const double w = 1.0 / points_in_cam[i].z();
+      A *= w;
+      b *= w;
+    }
+    N.noalias() += A.transpose() * A;
+    g.noalias() += A.transpose() * b;
+  }
+  est.rcond = detail::solve_equilibrated(N, g, &est.xi);
+  if (!(est.rcond >= options.min_rcond) || !est.xi.allFinite()) {
+    est.status = MotionStatus::kIllConditioned;
+    est.xi.setZero();
+    return est;
+  }
+  // Residual of eq 17, scaled back to (undistorted) pixels by 1/z.
+  double ss = 0.0;
+  for (size_t i = 0; i < n; ++i) {
+    const Eigen::Vector2d XY = undistorted_image_coords(cam, observed_px[i]);
+    const Matrix26d A = eq17_rows(cam.fx, cam.fy, XY, points_in_cam[i], &b);
+    ss += ((A * est.xi - b) / points_in_cam[i].z()).squaredNorm();
+  }
+  est.residual_rms_px = std::sqrt(ss / double(n));
+  est.cam_new_from_cam = motion_exp(est.xi);
+  return est;
+}
+
+/// Eq 13, the paper's first-order update: C'H_G = Delta* C H_G. The rotation
+/// block of the result is not orthonormal (error O(delta)); see
+/// orthonormality_error.
+inline Eigen::Matrix4d update_first_order(const Vector6d& xi, const Eigen::Matrix4d& cam_from_gripper) {
+  return delta_star(xi) * cam_from_gripper;
+}
+
+/// The rigid motion whose rotation is Exp(delta) and which moves `anchor`
+/// exactly as Delta* does: p -> Exp(delta) (p - a) + a + delta x a + d.
+/// Its first-order expansion is Delta* (eq 12) for any anchor; anchoring at
+/// the observed points keeps the eq-17 fit where the data determined it,
+/// whereas Exp(delta) about the camera origin (anchor 0, motion_exp) adds a
+/// second-order error of |delta|^2 |p| / 2 at points |p| away.
+inline Eigen::Isometry3d anchored_motion(const Vector6d& xi, const Eigen::Vector3d& anchor) {
+  Eigen::Isometry3d m = Eigen::Isometry3d::Identity();
+  m.linear() = so3_exp(xi.head<3>());
+  m.translation() = anchor + xi.head<3>().cross(anchor) + xi.tail<3>() - m.linear() * anchor;
+  return m;
+}
+
+/// The exact counterpart of eq 13: C'H_G = M C H_G with M the rigid motion
+/// of anchored_motion, anchored at the TCP (the gripper origin, which the
+/// inner fingertip rectangle surrounds). The rotation stays orthonormal to
+/// machine precision and the TCP moves exactly as under eq 13.
+inline Eigen::Isometry3d update_exact(const Vector6d& xi, const Eigen::Isometry3d& cam_from_gripper) {
+  return anchored_motion(xi, cam_from_gripper.translation()) * cam_from_gripper;
+}
+
+struct IterationOptions {
+  int max_iterations = 20;
+  /// Stop when the step's largest component (rad or m) is below this.
+  double step_tolerance = 1e-13;
+  /// Pixel noise standard deviation for the covariance. <= 0: estimate it
+  /// from the residual when 2n > 6, else leave the covariance NaN.
+  double sigma_px = 0.0;
+  DifferentialOptions linear;  ///< for the conditioning checks and the start
+};
+
+/// Stacked reprojection Jacobian (2n x 6) of the distorted pixels of
+/// cam_new_from_cam * p_i with respect to a left perturbation
+/// p -> Exp(delta) p + d of the motion. nullopt if a point is not imageable.
+inline std::optional<Eigen::MatrixXd> motion_jacobian(const CameraModel& cam,
+                                                      const Eigen::Isometry3d& cam_new_from_cam,
+                                                      const std::vector<Eigen::Vector3d>& points_in_cam,
+                                                      Eigen::VectorXd* projected = nullptr) {
+  const size_t n = points_in_cam.size();
+  Eigen::MatrixXd J(2 * n, 6);
+  if (projected) projected->resize(2 * n);
+  Matrix23d dp;
+  for (size_t i = 0; i < n; ++i) {
+    const Eigen::Vector3d q = cam_new_from_cam * points_in_cam[i];
+    const auto px = project(cam, q, &dp);
+    if (!px) return std::nullopt;
+    J.block<2, 3>(2 * i, 0) = -dp * hat(q);
+    J.block<2, 3>(2 * i, 3) = dp;
+    if (projected) projected->segment<2>(2 * i) = *px;
+  }
+  return J;
+}
+
+/// Gauss-Newton on SE(3) ("an iterative procedure which could improve
+/// accuracy", section 4): minimises the reprojection error in distorted
+/// pixels over the exact motion cam_new_from_cam, starting from `initial`
+/// (default: the exact motion of the eq-17 solution). This is the maximum
+/// likelihood estimate for Gaussian pixel noise and attains the Cramer-Rao
+/// bound. Returns the same statuses as the linear solve, plus
+/// kProjectionFailed / kNotConverged.
+inline MotionEstimate refine_motion(const CameraModel& cam,
+                                    const std::vector<Eigen::Vector3d>& points_in_cam,
+                                    const std::vector<Eigen::Vector2d>& observed_px,
+                                    const IterationOptions& options = {},
+                                    const std::optional<Eigen::Isometry3d>& initial = std::nullopt) {
+  detail::check_sizes(points_in_cam.size(), observed_px.size(), "refine motion");
+  MotionEstimate est;
+  Eigen::Isometry3d M;
+  if (initial) {
+    M = *initial;
+    if (points_in_cam.size() < 3) est.status = MotionStatus::kTooFewPoints;
+    else if (detail::collinear(points_in_cam, options.linear.min_collinearity))
+      est.status = MotionStatus::kCollinear;
+    if (!est.ok()) return est;
+  } else {
+    const MotionEstimate lin = solve_differential_motion(cam, points_in_cam, observed_px, options.linear);
+    if (!lin.ok()) return lin;
+    M = lin.cam_new_from_cam;
+  }
+  const size_t n = points_in_cam.size();
+  Eigen::VectorXd obs(2 * n);
+  for (size_t i = 0; i < n; ++i) obs.segment<2>(2 * i) = observed_px[i];
+
+  Matrix6d Ninv = Matrix6d::Zero();
+  Eigen::VectorXd proj;
+  double last_step = std::numeric_limits<double>::infinity();
+  for (int it = 0; it < options.max_iterations; ++it) {
+    const auto J = motion_jacobian(cam, M, points_in_cam, &proj);
+    if (!J) {
+      est.status = MotionStatus::kProjectionFailed;
+      return est;
+    }
+    const Eigen::VectorXd r = obs - proj;
+    const Matrix6d N = J->transpose() * (*J);
+    const Vector6d g = J->transpose() * r;
+    Vector6d step;
+    est.rcond = detail::solve_equilibrated(N, g, &step, &Ninv);
+    if (!(est.rcond >= options.linear.min_rcond) || !step.allFinite()) {
+      est.status = MotionStatus::kIllConditioned;
+      return est;
+    }
+    M = motion_exp(step) * M;
+    est.iterations = it + 1;
+    last_step = step.cwiseAbs().maxCoeff();
+    if (last_step < options.step_tolerance) break;
+  }
+  // Final residual and information at the solution.
+  const auto J = motion_jacobian(cam, M, points_in_cam, &proj);
+  if (!J) {
+    est.status = MotionStatus::kProjectionFailed;
+    return est;
+  }
+  const Eigen::VectorXd r = obs - proj;
+  const double ss = r.squaredNorm();
+  est.residual_rms_px = std::sqrt(ss / double(n));
+  Vector6d unused;
+  est.rcond = detail::solve_equilibrated(J->transpose() * (*J), Vector6d::Zero(), &unused, &Ninv);
+  double sigma2 = options.sigma_px * options.sigma_px;
+  if (!(options.sigma_px > 0.0) && 2 * n > 6) sigma2 = ss / double(2 * n - 6);
+  if (sigma2 > 0.0) est.covariance = sigma2 * Ninv;
+  est.cam_new_from_cam = M;
+  est.xi = motion_log(M);
+  // Rounding noise can keep the last step just above a tight tolerance; a
+  // step below 1e-9 (rad or m, i.e. nanometres at the gripper) is settled.
+  if (!(last_step < std::max(options.step_tolerance, 1e-9))) est.status = MotionStatus::kNotConverged;
+  return est;
+}
+
+/// Covariance of a point q' = Exp(delta) q + d moved by a motion whose
+/// left-perturbation covariance is cov_xi: G cov G^T with G = [-hat(q') | I].
+inline Eigen::Matrix3d point_covariance(const Matrix6d& cov_xi, const Eigen::Vector3d& q_new) {
+  Eigen::Matrix<double, 3, 6> G;
+  G.leftCols<3>() = -hat(q_new);
+  G.rightCols<3>().setIdentity();
+  return G * cov_xi * G.transpose();
+}
+
+/// Cramer-Rao lower bound on the covariance of the TCP position (the gripper
+/// origin) in the camera frame, for i.i.d. Gaussian pixel noise sigma_px on
+/// the distorted image of the gripper points, at the true cam_from_gripper.
+/// nullopt when the Fisher information is singular (< 3 points, collinear)
+/// or a point is not imageable.
+inline std::optional<Eigen::Matrix3d> crlb_tcp_covariance(const CameraModel& cam,
+                                                          const Eigen::Isometry3d& cam_from_gripper,
+                                                          const std::vector<Eigen::Vector3d>& gripper_points,
+                                                          double sigma_px) {
+  if (gripper_points.size() < 3) return std::nullopt;
+  std::vector<Eigen::Vector3d> pc;
+  pc.reserve(gripper_points.size());
+  for (const auto& g : gripper_points) pc.push_back(cam_from_gripper * g);
+  if (detail::collinear(pc, 1e-9)) return std::nullopt;
+  const auto J = motion_jacobian(cam, Eigen::Isometry3d::Identity(), pc);
+  if (!J) return std::nullopt;
+  Matrix6d Ninv;
+  Vector6d unused;
+  const double rc = detail::solve_equilibrated(J->transpose() * (*J), Vector6d::Zero(), &unused, &Ninv);
+  if (!(rc > 1e-14)) return std::nullopt;
+  return point_covariance(sigma_px * sigma_px * Ninv, cam_from_gripper.translation());
+}
+
+}  // namespace selfview

@@ -1,0 +1,274 @@
+#include "selfview/scenario.h"
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+#include <yaml-cpp/yaml.h>
+
+#include "selfview/lie.h"
+
+namespace selfview {
+
+Eigen::Isometry3d Mount::gripper_from_cam() const {
+  const Eigen::Matrix3d R = (Eigen::AngleAxisd(-tilt_rad, Eigen::Vector3d::UnitX()) *
+                             Eigen::AngleAxisd(pan_rad, Eigen::Vector3d::UnitY()) *
+                             Eigen::AngleAxisd(roll_rad, Eigen::Vector3d::UnitZ()))
+                                .toRotationMatrix();
+  Eigen::Isometry3d g = Eigen::Isometry3d::Identity();
+  g.linear() = R;
+  g.translation() = aim_in_gripper - distance_m * R.col(2);
+  return g;
+}
+
+std::vector<int> Scenario::inner_indices() const {
+  std::vector<int> out;
+  for (size_t i = 0; i < gripper_points.size(); ++i)
+    if (gripper_points[i].inner) out.push_back(int(i));
+  return out;
+}
+
+std::vector<int> Scenario::outer_indices() const {
+  std::vector<int> out;
+  for (size_t i = 0; i < gripper_points.size(); ++i)
+    if (!gripper_points[i].inner) out.push_back(int(i));
+  return out;
+}
+
+Eigen::Isometry3d disturbance_cam_new_from_cam(const Eigen::Vector3d& axis_in_cam,
+                                               const Eigen::Vector3d& pivot_in_cam, double angle_rad) {
+  Eigen::Isometry3d body = Eigen::Isometry3d::Identity();
+  body.linear() = so3_exp(axis_in_cam.normalized() * angle_rad);
+  body.translation() = pivot_in_cam - body.linear() * pivot_in_cam;
+  return body.inverse();
+}
+
+double angle_for_displacement(const Eigen::Vector3d& axis_in_cam, const Eigen::Vector3d& pivot_in_cam,
+                              const Eigen::Vector3d& point_in_cam, double tcp_displacement_m) {
+  const Eigen::Vector3d a = axis_in_cam.normalized();
+  const Eigen::Vector3d v = point_in_cam - pivot_in_cam;
+  const double r = (v - a * a.dot(v)).norm();
+  const double chord = std::abs(tcp_displacement_m);
+  if (!(chord <= 2.0 * r))
+    throw std::invalid_argument("disturbance: a TCP displacement of " + std::to_string(chord) +
+                                " m is more than a turn about this axis can give (2 r = " +
+                                std::to_string(2.0 * r) + " m)");
+  return std::copysign(2.0 * std::asin(chord / (2.0 * r)), tcp_displacement_m);
+}
+
+namespace {
+
+/// A YAML node together with its dotted path, so every error names the key.
+class Node {
+ public:
+  Node(YAML::Node n, std::string file, std::string path)
+      : n_(std::move(n)), file_(std::move(file)), path_(std::move(path)) {}
+
+  [[noreturn]] void fail(const std::string& what) const {
+    throw ScenarioError(file_ + ": key '" + path_ + "': " + what);
+  }
+  bool has(const std::string& key) const { return n_.IsMap() && n_[key]; }
+  Node operator[](const std::string& key) const {
+    if (!n_.IsMap()) fail("expected a mapping");
+    const YAML::Node c = n_[key];
+    const std::string p = path_.empty() ? key : path_ + "." + key;
+    if (!c) throw ScenarioError(file_ + ": key '" + p + "' is missing");
+    return Node(c, file_, p);
+  }
+  Node at(size_t i) const { return Node(n_[i], file_, path_ + "[" + std::to_string(i) + "]"); }
+  std::vector<std::string> keys() const {
+    if (!n_.IsMap()) fail("expected a mapping");
+    std::vector<std::string> out;
+    for (const auto& kv : n_) out.push_back(kv.first.Scalar());
+    return out;
+  }
+  size_t size() const {
+    if (!n_.IsSequence()) fail("expected a list");
+    return n_.size();
+  }
+  std::string str() const {
+    if (!n_.IsScalar()) fail("expected a scalar");
+    return n_.Scalar();
+  }
+  double number() const {
+    const std::string s = str();
+    double v = 0.0;
+    try {
+      v = n_.as<double>();  // yaml-cpp reads .nan / .inf as YAML 1.2 floats
+    } catch (const YAML::Exception&) {
+      fail("expected a number, got '" + s + "'");
+    }
+    if (!std::isfinite(v)) fail("expected a finite number, got '" + s + "'");
+    return v;
+  }
+  double positive() const {
+    const double v = number();
+    if (!(v > 0.0)) fail("expected a positive number, got " + str());
+    return v;
+  }
+  double non_negative() const {
+    const double v = number();
+    if (v < 0.0) fail("expected a number >= 0, got " + str());
+    return v;
+  }
+  int integer(int min_value) const {
+    const double v = number();
+    if (v != std::floor(v) || v < min_value || v > 1e9)
+      fail("expected a whole number >= " + std::to_string(min_value) + ", got " + str());
+    return int(v);
+  }
+  bool boolean() const {
+    try {
+      return n_.as<bool>();
+    } catch (const YAML::Exception&) {
+      fail("expected true or false, got '" + str() + "'");
+    }
+  }
+  Eigen::Vector3d vec3() const {
+    if (!n_.IsSequence() || n_.size() != 3) fail("expected a list of 3 numbers");
+    return {at(0).number(), at(1).number(), at(2).number()};
+  }
+  double number_or(const std::string& key, double fallback) const {
+    return has(key) ? (*this)[key].number() : fallback;
+  }
+
+ private:
+  YAML::Node n_;
+  std::string file_, path_;
+};
+
+CameraModel read_camera(const Node& c) {
+  CameraModel cam;
+  cam.width = c["width"].integer(1);
+  cam.height = c["height"].integer(1);
+  if (c.has("f_px")) {
+    if (c.has("fx_px") || c.has("fy_px")) c.fail("give either f_px or fx_px and fy_px, not both");
+    cam.fx = cam.fy = c["f_px"].positive();
+  } else {
+    cam.fx = c["fx_px"].positive();
+    cam.fy = c["fy_px"].positive();
+  }
+  cam.cx = 0.5 * (cam.width - 1);
+  cam.cy = 0.5 * (cam.height - 1);
+  if (c.has("principal_point_px")) {
+    const Node pp = c["principal_point_px"];
+    if (pp.size() != 2) pp.fail("expected [cx, cy]");
+    cam.cx = pp.at(0).number();
+    cam.cy = pp.at(1).number();
+  }
+  if (c.has("kappa_px2") == c.has("kdu")) c.fail("give exactly one of kappa_px2 and kdu");
+  cam.kdu = c.has("kdu") ? c["kdu"].number() : c["kappa_px2"].number() * cam.fx * cam.fx;
+  cam.validate();
+  return cam;
+}
+
+DisturbanceCase read_case(const Node& n) {
+  DisturbanceCase d;
+  d.name = n["name"].str();
+  if (n.has("description")) d.description = n["description"].str();
+  d.axis_in_cam = n["axis_in_cam"].vec3();
+  if (!(d.axis_in_cam.norm() > 1e-12)) n["axis_in_cam"].fail("must not be zero");
+  d.axis_in_cam.normalize();
+  d.pivot_in_cam = n["pivot_in_cam_m"].vec3();
+  if (n.has("angle_rad") == n.has("tcp_displacement_m"))
+    n.fail("give exactly one of angle_rad and tcp_displacement_m");
+  if (n.has("angle_rad")) d.angle_rad = n["angle_rad"].number();
+  if (n.has("tcp_displacement_m")) d.tcp_displacement_m = n["tcp_displacement_m"].number();
+  if (n.has("spread")) d.spread = n["spread"].non_negative();
+  if (n.has("axis_jitter_rad")) d.axis_jitter_rad = n["axis_jitter_rad"].non_negative();
+  d.trials = n.has("trials") ? n["trials"].integer(1) : 20;
+  if (n.has("paper")) {
+    const Node p = n["paper"];
+    if (!p.has("methods")) p.fail("expected a 'methods' mapping");
+    const Node m = p["methods"];
+    for (const auto& method : m.keys()) {
+      PaperFigures f;
+      f.mean_mm = m[method]["mean_mm"].vec3();
+      f.max_mm = m[method]["max_mm"].vec3();
+      d.paper[method] = f;
+    }
+  }
+  return d;
+}
+
+}  // namespace
+
+Scenario load_scenario(const std::string& path) {
+  YAML::Node root;
+  {
+    std::ifstream in(path);
+    if (!in) throw ScenarioError(path + ": cannot open the scenario file");
+    try {
+      root = YAML::Load(in);
+    } catch (const YAML::Exception& e) {
+      throw ScenarioError(path + ": not valid YAML: " + e.what());
+    }
+  }
+  if (!root.IsMap()) throw ScenarioError(path + ": expected a mapping at the top level");
+  const Node top(root, path, "");
+  Scenario s;
+  s.file = path;
+  const int version = top["version"].integer(1);
+  if (version != 1) top["version"].fail("this selfview reads version 1, got " + std::to_string(version));
+  s.name = top["name"].str();
+  s.seed = std::uint64_t(top["seed"].integer(0));
+  s.camera = [&] {
+    try {
+      return read_camera(top["camera"]);
+    } catch (const std::invalid_argument& e) {
+      throw ScenarioError(path + ": key 'camera': " + e.what());
+    }
+  }();
+
+  const Node pts = top["gripper"]["points"];
+  for (size_t i = 0; i < pts.size(); ++i) {
+    GripperPoint g;
+    g.name = pts.at(i)["name"].str();
+    g.in_gripper = pts.at(i)["xyz_m"].vec3();
+    g.inner = pts.at(i).has("inner") && pts.at(i)["inner"].boolean();
+    for (const auto& other : s.gripper_points)
+      if (other.name == g.name) pts.at(i)["name"].fail("duplicate point name '" + g.name + "'");
+    s.gripper_points.push_back(g);
+  }
+  if (s.gripper_points.size() < 3) pts.fail("needs at least 3 gripper points");
+  // Inner corners first, file order kept otherwise: "4P" means the rectangle.
+  std::stable_partition(s.gripper_points.begin(), s.gripper_points.end(),
+                        [](const GripperPoint& g) { return g.inner; });
+  if (!s.inner_indices().empty() && s.inner_indices().size() != 4)
+    pts.fail("exactly four points (the fingertip rectangle) may be marked inner, got " +
+             std::to_string(s.inner_indices().size()));
+
+  const Node m = top["mount"];
+  s.mount.tilt_rad = m["tilt_rad"].number();
+  s.mount.pan_rad = m.number_or("pan_rad", 0.0);
+  s.mount.roll_rad = m.number_or("roll_rad", 0.0);
+  s.mount.distance_m = m["distance_m"].positive();
+  if (m.has("aim_in_gripper_m")) s.mount.aim_in_gripper = m["aim_in_gripper_m"].vec3();
+
+  const Node p = top["plate"];
+  s.plate.rows = p["rows"].integer(2);
+  s.plate.cols = p["cols"].integer(2);
+  s.plate.pitch_m = p["pitch_m"].positive();
+  s.plate.disc_diameter_m = p["disc_diameter_m"].positive();
+  if (s.plate.disc_diameter_m >= s.plate.pitch_m)
+    p["disc_diameter_m"].fail("discs must be smaller than the pitch");
+
+  s.corner_sigma_px = top["noise"]["corner_sigma_px"].non_negative();
+
+  const Node cases = top["cases"];
+  for (size_t i = 0; i < cases.size(); ++i) s.cases.push_back(read_case(cases.at(i)));
+  if (s.cases.empty()) cases.fail("needs at least one case");
+
+  // Every gripper point must be imaged by the undisturbed camera.
+  const Eigen::Isometry3d cg = s.mount.cam_from_gripper();
+  for (const auto& g : s.gripper_points) {
+    const auto px = project(s.camera, cg * g.in_gripper);
+    if (!px || !s.camera.in_image(*px))
+      throw ScenarioError(path + ": gripper point '" + g.name +
+                          "' is not in the image of the mounted camera");
+  }
+  return s;
+}
+
+}  // namespace selfview

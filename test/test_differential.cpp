@@ -1,0 +1,210 @@
+#include <gtest/gtest.h>
+
+#include "selfview/differential.h"
+#include "synthetic.h"
+
+using namespace selfview;
+using namespace selfview::test;
+
+namespace {
+
+struct MotionProblem {
+  CameraModel cam = paper_camera();
+  Eigen::Isometry3d cam_from_gripper = paper_cam_from_gripper();
+  Eigen::Isometry3d cam_new_from_cam;
+  std::vector<Eigen::Vector3d> in_cam;  // eq 15
+  std::vector<Eigen::Vector2d> observed;
+};
+
+MotionProblem make_problem(const Eigen::Isometry3d& motion, size_t n_points, double noise_px,
+                           std::mt19937_64& rng) {
+  std::normal_distribution<double> n(0.0, 1.0);
+  MotionProblem p;
+  p.cam_new_from_cam = motion;
+  const auto g = paper_gripper_points();
+  for (size_t i = 0; i < n_points; ++i) {
+    p.in_cam.push_back(p.cam_from_gripper * g[i]);
+    const auto px = project(p.cam, motion * p.in_cam.back());
+    EXPECT_TRUE(px.has_value());
+    p.observed.push_back(*px + noise_px * Eigen::Vector2d(n(rng), n(rng)));
+  }
+  return p;
+}
+
+}  // namespace
+
+TEST(Eq17, MatrixEntryByEntryAsInThePaper) {
+  const double f = 962.0, X = 123.25, Y = -45.5, x = 0.021, y = -0.007, z = 0.097;
+  Eigen::Vector2d b;
+  const Matrix26d A = eq17_rows(f, f, Eigen::Vector2d(X, Y), Eigen::Vector3d(x, y, z), &b);
+  // Row 1: [-X y, f z + X x, -f y, f, 0, -X] ; rhs -f x + X z
+  EXPECT_DOUBLE_EQ(A(0, 0), -X * y);
+  EXPECT_DOUBLE_EQ(A(0, 1), f * z + X * x);
+  EXPECT_DOUBLE_EQ(A(0, 2), -f * y);
+  EXPECT_DOUBLE_EQ(A(0, 3), f);
+  EXPECT_DOUBLE_EQ(A(0, 4), 0.0);
+  EXPECT_DOUBLE_EQ(A(0, 5), -X);
+  EXPECT_DOUBLE_EQ(b(0), -f * x + X * z);
+  // Row 2: [-f z - Y y, Y x, f x, 0, f, -Y] ; rhs -f y + Y z
+  EXPECT_DOUBLE_EQ(A(1, 0), -f * z - Y * y);
+  EXPECT_DOUBLE_EQ(A(1, 1), Y * x);
+  EXPECT_DOUBLE_EQ(A(1, 2), f * x);
+  EXPECT_DOUBLE_EQ(A(1, 3), 0.0);
+  EXPECT_DOUBLE_EQ(A(1, 4), f);
+  EXPECT_DOUBLE_EQ(A(1, 5), -Y);
+  EXPECT_DOUBLE_EQ(b(1), -f * y + Y * z);
+}
+
+TEST(Eq17, IsExactForTheFirstOrderMotionDeltaStar) {
+  // Points moved by Delta* itself (eq 16) satisfy eq 17 exactly.
+  const CameraModel cam = paper_camera();
+  Vector6d xi;
+  xi << 0.01, -0.02, 0.015, 0.001, -0.002, 0.0005;
+  const Eigen::Matrix4d D = delta_star(xi);
+  std::vector<Eigen::Vector3d> pc;
+  std::vector<Eigen::Vector2d> obs;
+  for (const auto& g : paper_gripper_points()) {
+    pc.push_back(paper_cam_from_gripper() * g);
+    const Eigen::Vector3d moved = (D * pc.back().homogeneous()).head<3>();
+    obs.push_back(*project(cam, moved));
+  }
+  const MotionEstimate e = solve_differential_motion(cam, pc, obs);
+  ASSERT_TRUE(e.ok());
+  EXPECT_LT((e.xi - xi).norm(), 1e-10);
+}
+
+TEST(Differential, ZeroMotionUpdatesToTheIdentity) {
+  std::mt19937_64 rng(1);
+  const MotionProblem p = make_problem(Eigen::Isometry3d::Identity(), 4, 0.0, rng);
+  const MotionEstimate e = solve_differential_motion(p.cam, p.in_cam, p.observed);
+  ASSERT_TRUE(e.ok());
+  EXPECT_LT(e.xi.norm(), 1e-12);
+  EXPECT_LT((update_first_order(e.xi, p.cam_from_gripper.matrix()) - p.cam_from_gripper.matrix()).norm(), 1e-12);
+  EXPECT_LT((update_exact(e.xi, p.cam_from_gripper).matrix() - p.cam_from_gripper.matrix()).norm(), 1e-12);
+  const MotionEstimate it = refine_motion(p.cam, p.in_cam, p.observed);
+  ASSERT_TRUE(it.ok()) << to_string(it.status);
+  EXPECT_LT(it.xi.norm(), 1e-12);
+}
+
+TEST(Differential, SmallMotionIsRecoveredToSecondOrder) {
+  std::mt19937_64 rng(2);
+  for (double angle : {1e-3, 1e-4}) {
+    const Eigen::Isometry3d m = random_motion(rng, angle, angle * 0.1);
+    const MotionProblem p = make_problem(m, 4, 0.0, rng);
+    const MotionEstimate e = solve_differential_motion(p.cam, p.in_cam, p.observed);
+    ASSERT_TRUE(e.ok());
+    // Linearisation error ~ angle^2 (relative to the motion ~ angle).
+    EXPECT_LT((e.xi - motion_log(m)).norm(), 20.0 * angle * angle);
+    EXPECT_NEAR(e.delta(), rotation_angle(m.linear()), 20.0 * angle * angle);
+  }
+}
+
+TEST(Differential, FirstOrderUpdateLosesOrthonormalityExactUpdateKeepsIt) {
+  std::mt19937_64 rng(3);
+  const MotionProblem p = make_problem(random_motion(rng, 0.02, 0.002), 5, 0.0, rng);
+  const MotionEstimate e = solve_differential_motion(p.cam, p.in_cam, p.observed);
+  ASSERT_TRUE(e.ok());
+  const double first = orthonormality_error(update_first_order(e.xi, p.cam_from_gripper.matrix()));
+  const double exact = orthonormality_error(update_exact(e.xi, p.cam_from_gripper).matrix());
+  // (I + hat(d))^T (I + hat(d)) - I = hat(d)^T hat(d): about |delta|^2.
+  EXPECT_GT(first, 0.5 * e.delta() * e.delta());
+  EXPECT_GT(first, 1e-5);
+  EXPECT_LT(exact, 1e-12);
+}
+
+TEST(Differential, DegenerateInputsReturnTheirStatus) {
+  std::mt19937_64 rng(4);
+  const MotionProblem p = make_problem(random_motion(rng, 0.01, 0.001), 6, 0.0, rng);
+  auto first = [&](size_t n) {
+    return std::make_pair(std::vector<Eigen::Vector3d>(p.in_cam.begin(), p.in_cam.begin() + long(n)),
+                          std::vector<Eigen::Vector2d>(p.observed.begin(), p.observed.begin() + long(n)));
+  };
+  const auto [pts2, obs2] = first(2);
+  EXPECT_EQ(solve_differential_motion(p.cam, pts2, obs2).status, MotionStatus::kTooFewPoints);
+  EXPECT_EQ(refine_motion(p.cam, pts2, obs2).status, MotionStatus::kTooFewPoints);
+  // Collinear: inner_left_front, inner_right_front, outer_right_front, outer_left_front lie on y = -8 mm.
+  const std::vector<Eigen::Vector3d> line = {p.in_cam[0], p.in_cam[1], p.in_cam[4], p.in_cam[5]};
+  const std::vector<Eigen::Vector2d> line_obs = {p.observed[0], p.observed[1], p.observed[4], p.observed[5]};
+  const MotionEstimate c = solve_differential_motion(p.cam, line, line_obs);
+  EXPECT_EQ(c.status, MotionStatus::kCollinear);
+  EXPECT_EQ(c.xi, Vector6d::Zero());
+  EXPECT_EQ(refine_motion(p.cam, line, line_obs).status, MotionStatus::kCollinear);
+  // An impossible conditioning demand is reported, never a silent result.
+  DifferentialOptions strict;
+  strict.min_rcond = 2.0;
+  const MotionEstimate s = solve_differential_motion(p.cam, p.in_cam, p.observed, strict);
+  EXPECT_EQ(s.status, MotionStatus::kIllConditioned);
+  EXPECT_EQ(s.xi, Vector6d::Zero());
+  EXPECT_THROW(solve_differential_motion(p.cam, p.in_cam, obs2), std::invalid_argument);
+}
+
+TEST(Iterated, NoiseFreeLargeDriftRecoveredTo1e9) {
+  std::mt19937_64 rng(5);
+  for (int trial = 0; trial < 50; ++trial) {
+    const Eigen::Isometry3d m = random_motion(rng, 0.05, 0.005);  // ~3 deg, 5 mm
+    for (size_t n : {size_t(3), size_t(4), size_t(6)}) {
+      const MotionProblem p = make_problem(m, n, 0.0, rng);
+      const MotionEstimate e = refine_motion(p.cam, p.in_cam, p.observed);
+      ASSERT_TRUE(e.ok()) << to_string(e.status);
+      EXPECT_LT((e.cam_new_from_cam.matrix() - m.matrix()).cwiseAbs().maxCoeff(), 1e-9) << n;
+      EXPECT_LT(e.residual_rms_px, 1e-8);
+      // The linear solution alone is visibly off at this size.
+      if (n == 4 && trial == 0) {
+        const MotionEstimate lin = solve_differential_motion(p.cam, p.in_cam, p.observed);
+        EXPECT_GT((lin.cam_new_from_cam.matrix() - m.matrix()).cwiseAbs().maxCoeff(), 1e-5);
+      }
+    }
+  }
+}
+
+TEST(Iterated, MotionJacobianMatchesNumeric) {
+  std::mt19937_64 rng(6);
+  const MotionProblem p = make_problem(random_motion(rng, 0.03, 0.003), 6, 0.0, rng);
+  const auto J = motion_jacobian(p.cam, p.cam_new_from_cam, p.in_cam);
+  ASSERT_TRUE(J);
+  const auto f = [&](const Eigen::VectorXd& xi) -> Eigen::VectorXd {
+    Eigen::VectorXd out(2 * p.in_cam.size());
+    const Eigen::Isometry3d m = motion_exp(xi) * p.cam_new_from_cam;
+    for (size_t i = 0; i < p.in_cam.size(); ++i) out.segment<2>(2 * i) = *project(p.cam, m * p.in_cam[i]);
+    return out;
+  };
+  EXPECT_LT(rel_error(*J, numeric_jacobian(f, Vector6d::Zero(), 1e-7)), 1e-6);
+}
+
+TEST(Iterated, ScatterMatchesTheCramerRaoBound) {
+  // Over many seeded trials the iterated 4-point update's TCP scatter is
+  // within 15% of the CRLB in every camera axis.
+  std::mt19937_64 rng(7);
+  const double sigma = 0.1;
+  const auto g = paper_gripper_points();
+  const std::vector<Eigen::Vector3d> four(g.begin(), g.begin() + 4);
+  const Eigen::Isometry3d m = random_motion(rng, 0.02, 0.002);
+  const Eigen::Isometry3d truth = m * paper_cam_from_gripper();
+  const auto crlb = crlb_tcp_covariance(paper_camera(), truth, four, sigma);
+  ASSERT_TRUE(crlb);
+  Eigen::Vector3d sq = Eigen::Vector3d::Zero();
+  const int trials = 4000;
+  Eigen::Matrix3d predicted_sum = Eigen::Matrix3d::Zero();
+  for (int t = 0; t < trials; ++t) {
+    const MotionProblem p = make_problem(m, 4, sigma, rng);
+    IterationOptions o;
+    o.sigma_px = sigma;
+    const MotionEstimate e = refine_motion(p.cam, p.in_cam, p.observed, o);
+    ASSERT_TRUE(e.ok());
+    const Eigen::Vector3d err = (e.cam_new_from_cam * p.cam_from_gripper).translation() - truth.translation();
+    sq += err.cwiseAbs2();
+    predicted_sum += point_covariance(e.covariance, (e.cam_new_from_cam * p.cam_from_gripper).translation());
+  }
+  const Eigen::Vector3d rms = (sq / trials).cwiseSqrt();
+  const Eigen::Vector3d bound = crlb->diagonal().cwiseSqrt();
+  for (int a = 0; a < 3; ++a) {
+    EXPECT_NEAR(rms(a) / bound(a), 1.0, 0.15) << "axis " << a << " rms " << rms(a) << " crlb " << bound(a);
+    // The covariance each estimate reports agrees with the bound too.
+    EXPECT_NEAR(std::sqrt(predicted_sum(a, a) / trials) / bound(a), 1.0, 0.02);
+  }
+  // And the linear 3-point bound is worse than the 4-point one (the paper's conclusion).
+  const auto crlb3 = crlb_tcp_covariance(paper_camera(), truth, {g[0], g[1], g[2]}, sigma);
+  ASSERT_TRUE(crlb3);
+  EXPECT_GT(crlb3->trace(), crlb->trace());
+  EXPECT_FALSE(crlb_tcp_covariance(paper_camera(), truth, {g[0], g[1]}, sigma));
+}

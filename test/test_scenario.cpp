@@ -1,0 +1,125 @@
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <fstream>
+#include <regex>
+
+#include "selfview/scenario.h"
+#include "synthetic.h"
+
+using namespace selfview;
+
+namespace {
+const std::string kPaper = std::string(SELFVIEW_SOURCE_DIR) + "/config/scenarios/paper.yaml";
+
+std::string read(const std::string& path) {
+  std::ifstream in(path);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+/// Writes the paper scenario with one regex substitution to a temp file.
+std::string variant(const std::string& pattern, const std::string& replacement) {
+  const std::string text = read(kPaper);
+  const std::string changed = std::regex_replace(text, std::regex(pattern), replacement,
+                                                 std::regex_constants::format_first_only);
+  EXPECT_NE(changed, text) << "pattern did not match: " << pattern;
+  const std::string path = ::testing::TempDir() + "/scenario_variant.yaml";
+  std::ofstream(path) << changed;
+  return path;
+}
+
+std::string error_of(const std::string& path) {
+  try {
+    load_scenario(path);
+  } catch (const ScenarioError& e) {
+    return e.what();
+  }
+  return "";
+}
+}  // namespace
+
+TEST(Scenario, PaperFileIsThePapersSetUp) {
+  const Scenario s = load_scenario(kPaper);
+  EXPECT_EQ(s.name, "paper");
+  EXPECT_EQ(s.camera.width, 768);
+  EXPECT_EQ(s.camera.height, 576);
+  EXPECT_DOUBLE_EQ(s.camera.fx, 962.0);
+  EXPECT_NEAR(s.camera.kappa_px2(), 1.9e-7, 1e-20);
+  EXPECT_NEAR(s.mount.tilt_rad * 180.0 / M_PI, 32.0, 1e-5);
+  EXPECT_EQ(s.inner_indices().size(), 4u);
+  ASSERT_EQ(s.cases.size(), 2u);
+  EXPECT_EQ(s.cases[0].trials, 20);
+  EXPECT_EQ(s.cases[1].trials, 20);
+  EXPECT_EQ(s.cases[0].paper.at("4P-U").mean_mm.z(), 0.04);
+  // Fingertip corners about 0.1 m from the camera.
+  const Eigen::Isometry3d cg = s.mount.cam_from_gripper();
+  for (const auto& g : s.gripper_points) {
+    const double dist = (cg * g.in_gripper).norm();
+    EXPECT_GT(dist, 0.09);
+    EXPECT_LT(dist, 0.115);
+  }
+  // The mount matches the test geometry: tilted 32 deg, TCP 0.1 m ahead on the optical axis.
+  EXPECT_LT((cg.matrix() - test::paper_cam_from_gripper().matrix()).cwiseAbs().maxCoeff(), 1e-7);
+}
+
+TEST(Scenario, DisturbanceSizesMatchTheCases) {
+  const Scenario s = load_scenario(kPaper);
+  const Eigen::Vector3d tcp = s.mount.cam_from_gripper().translation();
+  for (const auto& c : s.cases) {
+    const double a = angle_for_displacement(c.axis_in_cam, c.pivot_in_cam, tcp, *c.tcp_displacement_m);
+    const Eigen::Vector3d moved = disturbance_cam_new_from_cam(c.axis_in_cam, c.pivot_in_cam, a) * tcp;
+    EXPECT_NEAR((moved - tcp).norm(), *c.tcp_displacement_m, 1e-12) << c.name;
+  }
+  // Table 1 moves the TCP mostly along camera +x, Table 2 mostly along camera y.
+  const auto disp = [&](const DisturbanceCase& c) {
+    const double a = angle_for_displacement(c.axis_in_cam, c.pivot_in_cam, tcp, *c.tcp_displacement_m);
+    return Eigen::Vector3d(disturbance_cam_new_from_cam(c.axis_in_cam, c.pivot_in_cam, a) * tcp - tcp);
+  };
+  const Eigen::Vector3d d1 = disp(s.cases[0]), d2 = disp(s.cases[1]);
+  EXPECT_GT(d1.x(), 0.9 * d1.norm());
+  EXPECT_GT(std::abs(d2.y()), 0.9 * d2.norm());
+  // The paper's rule of thumb: about 0.5 deg per mm at the TCP.
+  const double a1 = angle_for_displacement(s.cases[0].axis_in_cam, s.cases[0].pivot_in_cam, tcp, 0.001);
+  EXPECT_NEAR(a1 * 180.0 / M_PI, 0.5, 0.1);
+  EXPECT_THROW(angle_for_displacement(Eigen::Vector3d::UnitY(), Eigen::Vector3d::Zero(), tcp, 1.0),
+               std::invalid_argument);
+}
+
+TEST(Scenario, ErrorsNameTheFileAndTheKey) {
+  EXPECT_NE(error_of("/nonexistent/x.yaml").find("/nonexistent/x.yaml"), std::string::npos);
+
+  std::string path = variant("f_px: 962.0", "f_px: -5");
+  std::string e = error_of(path);
+  EXPECT_NE(e.find(path), std::string::npos) << e;
+  EXPECT_NE(e.find("camera.f_px"), std::string::npos) << e;
+
+  e = error_of(variant("pitch_m: 0.010", "pitch_m: .nan"));
+  EXPECT_NE(e.find("plate.pitch_m"), std::string::npos) << e;
+  EXPECT_NE(e.find("finite"), std::string::npos) << e;
+
+  e = error_of(variant("distance_m: 0.100", "distance_m: far"));
+  EXPECT_NE(e.find("mount.distance_m"), std::string::npos) << e;
+  EXPECT_NE(e.find("'far'"), std::string::npos) << e;
+
+  e = error_of(variant("\n  width: 768", "\n  breadth: 768"));
+  EXPECT_NE(e.find("camera.width' is missing"), std::string::npos) << e;
+
+  e = error_of(variant("trials: 20", "trials: 2.5"));
+  EXPECT_NE(e.find("cases[0].trials"), std::string::npos) << e;
+
+  e = error_of(variant(R"(axis_in_cam: \[0.0, -1.0, 0.0\])", "axis_in_cam: [0, 0]"));
+  EXPECT_NE(e.find("cases[0].axis_in_cam"), std::string::npos) << e;
+
+  e = error_of(variant(R"(\{name: inner_left_back,   xyz_m: \[-0.025,  0.008, 0.0\], inner: true\})",
+                       "{name: inner_left_back, xyz_m: [-0.025, 0.008, 0.0]}"));
+  EXPECT_NE(e.find("exactly four"), std::string::npos) << e;
+
+  e = error_of(variant("distance_m: 0.100", "distance_m: 0.02"));
+  EXPECT_NE(e.find("not in the image"), std::string::npos) << e;
+
+  e = error_of(variant("version: 1", "version: 7"));
+  EXPECT_NE(e.find("version"), std::string::npos) << e;
+
+  e = error_of(variant("name: paper", "name: [paper"));
+  EXPECT_NE(e.find("not valid YAML"), std::string::npos) << e;
+}
