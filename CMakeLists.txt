@@ -71,13 +71,15 @@ if(SELFVIEW_BUILD_TESTS)
   function(selfview_add_gtest name)
     if(SELFVIEW_ROS)
       catkin_add_gtest(${name} ${ARGN} WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
+      if(NOT TARGET ${name})
+        message(FATAL_ERROR "selfview: gtest not available to catkin (install libgtest-dev)")
+      endif()
     else()
       add_executable(${name} ${ARGN})
-      target_link_libraries(${name} GTest::gtest_main)
       gtest_discover_tests(${name} WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}
                            DISCOVERY_TIMEOUT 60)
     endif()
-    target_link_libraries(${name} selfview_core)
+    target_link_libraries(${name} GTest::gtest_main selfview_core)
     target_compile_options(${name} PRIVATE ${SELFVIEW_WARNINGS})
     target_compile_definitions(${name} PRIVATE
       SELFVIEW_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"

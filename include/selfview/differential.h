@@ -108,30 +108,37 @@ inline void check_sizes(size_t points, size_t pixels, const char* who) {
                                 " points but " + std::to_string(pixels) + " pixels");
 }
 
-/// True when the points are (nearly) collinear or coincident.
+/// True when the points are (nearly) collinear or coincident: the largest
+/// distance of a point from the line through the centroid and the point
+/// farthest from it, relative to that farthest distance, is below min_ratio.
+/// O(n), no trigonometry.
 inline bool collinear(const std::vector<Eigen::Vector3d>& pts, double min_ratio) {
   Eigen::Vector3d c = Eigen::Vector3d::Zero();
   for (const auto& p : pts) c += p;
   c /= double(pts.size());
-  Eigen::Matrix3d S = Eigen::Matrix3d::Zero();
-  for (const auto& p : pts) S += (p - c) * (p - c).transpose();
-  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(S, Eigen::EigenvaluesOnly);
-  const Eigen::Vector3d ev = es.eigenvalues().cwiseMax(0.0);  // ascending
-  return !(ev(2) > 0.0) || std::sqrt(ev(1) / ev(2)) < min_ratio;
+  Eigen::Vector3d far = Eigen::Vector3d::Zero();
+  for (const auto& p : pts)
+    if ((p - c).squaredNorm() > far.squaredNorm()) far = p - c;
+  const double len2 = far.squaredNorm();
+  if (!(len2 > 0.0)) return true;
+  double off2 = 0.0;
+  for (const auto& p : pts) off2 = std::max(off2, far.cross(p - c).squaredNorm() / len2);
+  return off2 < min_ratio * min_ratio * len2;
 }
 
-/// Solves the symmetric positive (semi)definite system N x = g after Jacobi
-/// equilibration; returns the reciprocal condition estimate.
+/// Solves the symmetric positive definite system N x = g after Jacobi
+/// equilibration; returns the reciprocal
+/// condition estimate of the equilibrated matrix, 0 if it is not positive
+/// definite.
 inline double solve_equilibrated(const Matrix6d& N, const Vector6d& g, Vector6d* x,
                                  Matrix6d* inverse = nullptr) {
-  const Vector6d d = N.diagonal().cwiseMax(std::numeric_limits<double>::min()).cwiseSqrt();
-  const Vector6d dinv = d.cwiseInverse();
+  const Vector6d dinv = N.diagonal().cwiseMax(std::numeric_limits<double>::min()).cwiseSqrt().cwiseInverse();
   const Matrix6d Ns = dinv.asDiagonal() * N * dinv.asDiagonal();
-  Eigen::LDLT<Matrix6d> ldlt(Ns);
-  if (ldlt.info() != Eigen::Success) return 0.0;
-  const double rc = ldlt.rcond();
-  *x = dinv.asDiagonal() * ldlt.solve(dinv.asDiagonal() * g);
-  if (inverse) *inverse = dinv.asDiagonal() * ldlt.solve(Matrix6d::Identity()) * dinv.asDiagonal();
+  Eigen::LLT<Matrix6d, Eigen::Lower> llt(Ns);
+  if (llt.info() != Eigen::Success) return 0.0;
+  const double rc = llt.rcond();
+  *x = dinv.asDiagonal() * llt.solve(dinv.asDiagonal() * g);
+  if (inverse) *inverse = dinv.asDiagonal() * llt.solve(Matrix6d::Identity()) * dinv.asDiagonal();
   return rc;
 }
 }  // namespace detail
@@ -156,19 +163,16 @@ inline MotionEstimate solve_differential_motion(const CameraModel& cam,
     est.status = MotionStatus::kCollinear;
     return est;
   }
+  // Normal equations of eq 17.
   Matrix6d N = Matrix6d::Zero();
   Vector6d g = Vector6d::Zero();
   Eigen::Vector2d b;
   for (size_t i = 0; i < n; ++i) {
     const Eigen::Vector2d XY = undistorted_image_coords(cam, observed_px[i]);
-    Matrix26d A = eq17_rows(cam.fx, cam.fy, XY, points_in_cam[i], &b);
-    if (options.depth_weighted) {
-      const double w = 1.0 / points_in_cam[i].z();
-      A *= w;
-      b *= w;
-    }
-    N.noalias() += A.transpose() * A;
-    g.noalias() += A.transpose() * b;
+    const Matrix26d A = eq17_rows(cam.fx, cam.fy, XY, points_in_cam[i], &b);
+    const double w = options.depth_weighted ? 1.0 / (points_in_cam[i].z() * points_in_cam[i].z()) : 1.0;
+    N.noalias() += w * (A.transpose() * A);  // fixed-size, unrolled: faster than rankUpdate here
+    g.noalias() += w * (A.transpose() * b);
   }
   est.rcond = detail::solve_equilibrated(N, g, &est.xi);
   if (!(est.rcond >= options.min_rcond) || !est.xi.allFinite()) {
@@ -181,7 +185,7 @@ inline MotionEstimate solve_differential_motion(const CameraModel& cam,
   for (size_t i = 0; i < n; ++i) {
     const Eigen::Vector2d XY = undistorted_image_coords(cam, observed_px[i]);
     const Matrix26d A = eq17_rows(cam.fx, cam.fy, XY, points_in_cam[i], &b);
-    ss += ((A * est.xi - b) / points_in_cam[i].z()).squaredNorm();
+    ss += (A * est.xi - b).squaredNorm() / (points_in_cam[i].z() * points_in_cam[i].z());
   }
   est.residual_rms_px = std::sqrt(ss / double(n));
   est.cam_new_from_cam = motion_exp(est.xi);
@@ -219,7 +223,7 @@ inline Eigen::Isometry3d update_exact(const Vector6d& xi, const Eigen::Isometry3
 struct IterationOptions {
   int max_iterations = 20;
   /// Stop when the step's largest component (rad or m) is below this.
-  double step_tolerance = 1e-13;
+  double step_tolerance = 1e-11;
   /// Pixel noise standard deviation for the covariance. <= 0: estimate it
   /// from the residual when 2n > 6, else leave the covariance NaN.
   double sigma_px = 0.0;
@@ -275,21 +279,38 @@ inline MotionEstimate refine_motion(const CameraModel& cam,
     M = lin.cam_new_from_cam;
   }
   const size_t n = points_in_cam.size();
-  Eigen::VectorXd obs(2 * n);
-  for (size_t i = 0; i < n; ++i) obs.segment<2>(2 * i) = observed_px[i];
+  // Normal equations J^T J, J^T r and |r|^2 at M, accumulated point by point
+  // (no heap allocation on the per-frame path).
+  Matrix6d N;
+  Vector6d g;
+  double ss = 0.0;
+  const auto linearise = [&](const Eigen::Isometry3d& at) {
+    N.setZero();
+    g.setZero();
+    ss = 0.0;
+    Matrix23d dp;
+    Matrix26d Ji;
+    for (size_t i = 0; i < n; ++i) {
+      const Eigen::Vector3d q = at * points_in_cam[i];
+      const auto px = project(cam, q, &dp);
+      if (!px) return false;
+      Ji.leftCols<3>() = -dp * hat(q);
+      Ji.rightCols<3>() = dp;
+      const Eigen::Vector2d r = observed_px[i] - *px;
+      N.noalias() += Ji.transpose() * Ji;
+      g.noalias() += Ji.transpose() * r;
+      ss += r.squaredNorm();
+    }
+    return true;
+  };
 
   Matrix6d Ninv = Matrix6d::Zero();
-  Eigen::VectorXd proj;
   double last_step = std::numeric_limits<double>::infinity();
   for (int it = 0; it < options.max_iterations; ++it) {
-    const auto J = motion_jacobian(cam, M, points_in_cam, &proj);
-    if (!J) {
+    if (!linearise(M)) {
       est.status = MotionStatus::kProjectionFailed;
       return est;
     }
-    const Eigen::VectorXd r = obs - proj;
-    const Matrix6d N = J->transpose() * (*J);
-    const Vector6d g = J->transpose() * r;
     Vector6d step;
     est.rcond = detail::solve_equilibrated(N, g, &step, &Ninv);
     if (!(est.rcond >= options.linear.min_rcond) || !step.allFinite()) {
@@ -302,16 +323,13 @@ inline MotionEstimate refine_motion(const CameraModel& cam,
     if (last_step < options.step_tolerance) break;
   }
   // Final residual and information at the solution.
-  const auto J = motion_jacobian(cam, M, points_in_cam, &proj);
-  if (!J) {
+  if (!linearise(M)) {
     est.status = MotionStatus::kProjectionFailed;
     return est;
   }
-  const Eigen::VectorXd r = obs - proj;
-  const double ss = r.squaredNorm();
   est.residual_rms_px = std::sqrt(ss / double(n));
   Vector6d unused;
-  est.rcond = detail::solve_equilibrated(J->transpose() * (*J), Vector6d::Zero(), &unused, &Ninv);
+  est.rcond = detail::solve_equilibrated(N, Vector6d::Zero(), &unused, &Ninv);
   double sigma2 = options.sigma_px * options.sigma_px;
   if (!(options.sigma_px > 0.0) && 2 * n > 6) sigma2 = ss / double(2 * n - 6);
   if (sigma2 > 0.0) est.covariance = sigma2 * Ninv;
