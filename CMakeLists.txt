@@ -29,13 +29,14 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(yaml-cpp REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
 
 if(SELFVIEW_ROS)
   catkin_package(
     INCLUDE_DIRS include
     LIBRARIES selfview_core
     CATKIN_DEPENDS roscpp
-    DEPENDS EIGEN3 YAML_CPP)
+    DEPENDS EIGEN3 YAML_CPP OpenCV)
   message(STATUS "selfview: building as a catkin package")
 else()
   message(STATUS "selfview: building the ROS-free core only")
@@ -47,11 +48,15 @@ set(SELFVIEW_WARNINGS -Wall -Wextra -Wpedantic)
 add_library(selfview_core
   src/scenario.cpp
   src/evaluate.cpp
-  src/io.cpp)
+  src/io.cpp
+  src/sim/renderer.cpp
+  src/sim/imaging.cpp
+  src/sim/self_viewing.cpp)
 target_include_directories(selfview_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:include>)
-target_link_libraries(selfview_core PUBLIC Eigen3::Eigen yaml-cpp nlohmann_json::nlohmann_json)
+target_link_libraries(selfview_core PUBLIC Eigen3::Eigen yaml-cpp nlohmann_json::nlohmann_json ${OpenCV_LIBS})
+target_include_directories(selfview_core SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
 target_compile_options(selfview_core PRIVATE ${SELFVIEW_WARNINGS})
 set_target_properties(selfview_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
@@ -92,20 +97,23 @@ if(SELFVIEW_BUILD_TESTS)
   selfview_add_gtest(test_differential test/test_differential.cpp)
   selfview_add_gtest(test_scenario test/test_scenario.cpp)
   selfview_add_gtest(test_evaluate test/test_evaluate.cpp)
+  selfview_add_gtest(test_render test/test_render.cpp)
+  add_dependencies(test_render selfview)
   add_dependencies(test_evaluate selfview)
 endif()
 
 # --- benchmarks ----------------------------------------------------------------
 if(SELFVIEW_BUILD_BENCHMARKS)
   find_package(benchmark QUIET)
-  find_package(OpenCV QUIET COMPONENTS core calib3d)
-  if(benchmark_FOUND AND OpenCV_FOUND)
-    add_executable(bench_geometry bench/bench_geometry.cpp)
-    target_link_libraries(bench_geometry PRIVATE selfview_core benchmark::benchmark ${OpenCV_LIBS})
-    target_include_directories(bench_geometry SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
-    target_compile_options(bench_geometry PRIVATE ${SELFVIEW_WARNINGS})
+  if(benchmark_FOUND)
+    foreach(b bench_geometry bench_render)
+      add_executable(${b} bench/${b}.cpp)
+      target_link_libraries(${b} PRIVATE selfview_core benchmark::benchmark)
+      target_compile_options(${b} PRIVATE ${SELFVIEW_WARNINGS})
+      target_compile_definitions(${b} PRIVATE SELFVIEW_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+    endforeach()
   else()
-    message(STATUS "selfview: Google Benchmark or OpenCV not found, benchmarks skipped")
+    message(STATUS "selfview: Google Benchmark not found, benchmarks skipped")
   endif()
 endif()
 

@@ -15,6 +15,7 @@
   <depend>roscpp</depend>
   <depend>eigen</depend>
   <depend>yaml-cpp</depend>
+  <depend>libopencv-dev</depend>
   <build_depend>nlohmann-json-dev</build_depend>
   <build_depend>cli11</build_depend>
 

@@ -56,17 +56,6 @@ std::vector<T> pick(const std::vector<T>& v, const std::vector<int>& idx) {
   return out;
 }
 
-/// A unit vector turned away from `axis` by a Gaussian angle of std `sigma`
-/// about a uniformly random perpendicular direction.
-Eigen::Vector3d jitter_axis(const Eigen::Vector3d& axis, double sigma, std::mt19937_64& rng) {
-  if (sigma <= 0.0) return axis;
-  std::normal_distribution<double> n01(0.0, 1.0);
-  Eigen::Vector3d r(n01(rng), n01(rng), n01(rng));
-  Eigen::Vector3d perp = r - axis * axis.dot(r);
-  if (perp.norm() < 1e-12) perp = axis.unitOrthogonal();
-  return so3_exp(perp.normalized() * (sigma * n01(rng))) * axis;
-}
-
 }  // namespace
 
 EvaluationReport evaluate_points(const Scenario& s, const EvaluationOptions& options) {
@@ -111,16 +100,10 @@ EvaluationReport evaluate_points(const Scenario& s, const EvaluationOptions& opt
 
     for (int trial = 0; trial < cr.trials; ++trial) {
       // Draw this trial's disturbance.
-      const Eigen::Vector3d axis = jitter_axis(dc.axis_in_cam, dc.axis_jitter_rad, rng);
-      double angle;
-      if (dc.angle_rad) {
-        angle = *dc.angle_rad + dc.spread * n01(rng);
-      } else {
-        const double disp = *dc.tcp_displacement_m + dc.spread * n01(rng);
-        angle = angle_for_displacement(axis, dc.pivot_in_cam, tcp, disp);
-      }
+      const DisturbanceDraw draw = draw_disturbance(dc, tcp, rng);
+      const double angle = draw.angle_rad;
       const Eigen::Isometry3d cam_new_from_cam =
-          disturbance_cam_new_from_cam(axis, dc.pivot_in_cam, angle);
+          disturbance_cam_new_from_cam(draw.axis_in_cam, dc.pivot_in_cam, angle);
       const Eigen::Isometry3d truth = cam_new_from_cam * cam_from_gripper;
       const Eigen::Vector3d tcp_true = truth.translation();
       cr.mean_tcp_displacement_m += tcp_true - tcp;

@@ -57,6 +57,26 @@ double angle_for_displacement(const Eigen::Vector3d& axis_in_cam, const Eigen::V
   return std::copysign(2.0 * std::asin(chord / (2.0 * r)), tcp_displacement_m);
 }
 
+DisturbanceDraw draw_disturbance(const DisturbanceCase& c, const Eigen::Vector3d& tcp_in_cam,
+                                 std::mt19937_64& rng) {
+  std::normal_distribution<double> n01(0.0, 1.0);
+  DisturbanceDraw d;
+  d.axis_in_cam = c.axis_in_cam;
+  if (c.axis_jitter_rad > 0.0) {
+    const Eigen::Vector3d r(n01(rng), n01(rng), n01(rng));
+    Eigen::Vector3d perp = r - c.axis_in_cam * c.axis_in_cam.dot(r);
+    if (perp.norm() < 1e-12) perp = c.axis_in_cam.unitOrthogonal();
+    d.axis_in_cam = so3_exp(perp.normalized() * (c.axis_jitter_rad * n01(rng))) * c.axis_in_cam;
+  }
+  if (c.angle_rad) {
+    d.angle_rad = *c.angle_rad + c.spread * n01(rng);
+  } else {
+    const double disp = *c.tcp_displacement_m + c.spread * n01(rng);
+    d.angle_rad = angle_for_displacement(d.axis_in_cam, c.pivot_in_cam, tcp_in_cam, disp);
+  }
+  return d;
+}
+
 namespace {
 
 /// A YAML node together with its dotted path, so every error names the key.
@@ -254,11 +274,73 @@ Scenario load_scenario(const std::string& path) {
   if (s.plate.disc_diameter_m >= s.plate.pitch_m)
     p["disc_diameter_m"].fail("discs must be smaller than the pitch");
 
+  if (top.has("fingers")) {
+    const Node f = top["fingers"];
+    s.fingers.opening_m = f["opening_m"].positive();
+    s.fingers.thickness_m = f["thickness_m"].positive();
+    s.fingers.depth_m = f["depth_m"].positive();
+    s.fingers.length_m = f["length_m"].positive();
+  }
+  if (top.has("scene")) {
+    const Node c = top["scene"];
+    SceneSettings& d = s.scene;
+    auto albedo = [&](const char* key, double* v) {
+      if (!c.has(key)) return;
+      *v = c[key].number();
+      if (*v < 0.0 || *v > 1.0) c[key].fail("an albedo is in [0, 1]");
+    };
+    albedo("plate_albedo", &d.plate_albedo);
+    albedo("disc_albedo", &d.disc_albedo);
+    albedo("finger_albedo", &d.finger_albedo);
+    albedo("table_albedo", &d.table_albedo);
+    albedo("object_albedo", &d.object_albedo);
+    albedo("ambient", &d.ambient);
+    if (c.has("plate_margin_m")) d.plate_margin_m = c["plate_margin_m"].non_negative();
+    if (c.has("plate_table_gap_m")) d.plate_table_gap_m = c["plate_table_gap_m"].positive();
+    if (c.has("table_distance_m")) d.table_distance_m = c["table_distance_m"].positive();
+    if (c.has("to_light_in_cam")) {
+      d.to_light_in_cam = c["to_light_in_cam"].vec3();
+      if (!(d.to_light_in_cam.norm() > 0.0)) c["to_light_in_cam"].fail("must not be zero");
+    }
+    if (c.has("object")) d.object = c["object"].boolean();
+    if (c.has("object_size_m")) d.object_size_m = c["object_size_m"].vec3();
+    if (c.has("object_centre_in_gripper_m")) d.object_centre_in_gripper_m = c["object_centre_in_gripper_m"].vec3();
+  }
+  if (top.has("imaging")) {
+    const Node m = top["imaging"];
+    Imaging& im = s.imaging;
+    if (m.has("psf_sigma_px")) im.psf_sigma_px = m["psf_sigma_px"].non_negative();
+    if (m.has("read_noise_grey")) im.read_noise_grey = m["read_noise_grey"].non_negative();
+    if (m.has("shot_noise")) im.shot_noise = m["shot_noise"].boolean();
+    if (m.has("electrons_per_grey")) im.electrons_per_grey = m["electrons_per_grey"].positive();
+    if (m.has("gain_grey")) im.gain_grey = m["gain_grey"].positive();
+    if (m.has("offset_grey")) im.offset_grey = m["offset_grey"].non_negative();
+    if (m.has("vignetting")) {
+      im.vignetting = m["vignetting"].non_negative();
+      if (im.vignetting >= 1.0) m["vignetting"].fail("must be below 1");
+    }
+    if (m.has("motion_blur_px")) im.motion_blur_px = m["motion_blur_px"].non_negative();
+    if (m.has("motion_blur_angle_rad")) im.motion_blur_angle_rad = m["motion_blur_angle_rad"].number();
+    if (m.has("bits") && m["bits"].integer(1) != 8) m["bits"].fail("only 8-bit images are supported");
+  }
+
   s.corner_sigma_px = top["noise"]["corner_sigma_px"].non_negative();
 
   const Node cases = top["cases"];
   for (size_t i = 0; i < cases.size(); ++i) s.cases.push_back(read_case(cases.at(i)));
   if (s.cases.empty()) cases.fail("needs at least one case");
+
+  // With finger geometry given, every point must be a corner of a fingertip face.
+  if (top.has("fingers")) {
+    const double a = 0.5 * s.fingers.opening_m, b = a + s.fingers.thickness_m, h = 0.5 * s.fingers.depth_m;
+    for (size_t i = 0; i < s.gripper_points.size(); ++i) {
+      const Eigen::Vector3d& p = s.gripper_points[i].in_gripper;
+      const bool on_x = std::abs(std::abs(p.x()) - a) < 1e-9 || std::abs(std::abs(p.x()) - b) < 1e-9;
+      if (!on_x || std::abs(std::abs(p.y()) - h) > 1e-9 || std::abs(p.z()) > 1e-9)
+        throw ScenarioError(path + ": gripper point '" + s.gripper_points[i].name +
+                            "' is not a fingertip corner of the fingers given under 'fingers'");
+    }
+  }
 
   // Every gripper point must be imaged by the undisturbed camera.
   const Eigen::Isometry3d cg = s.mount.cam_from_gripper();

@@ -36,8 +36,40 @@ plate:                      # laser print of an 8 x 8 array of discs
   pitch_m: 0.010
   disc_diameter_m: 0.005
 
+fingers:                    # the parallel jaws as boxes (renderer); the points above are their tip corners
+  opening_m: 0.050
+  thickness_m: 0.010
+  depth_m: 0.016
+  length_m: 0.120
+
+scene:                      # what the synthetic camera sees besides the gripper
+  plate_albedo: 0.80
+  disc_albedo: 0.06
+  plate_margin_m: 0.008
+  finger_albedo: 0.70
+  table_albedo: 0.75
+  plate_table_gap_m: 0.030  # the foam block under the plate
+  table_distance_m: 0.080   # table beyond the fingertips in on-line frames
+  to_light_in_cam: [0.25, 0.50, -0.83]
+  ambient: 0.40
+  object: true              # a block on the table between the fingers (Fig. 1)
+  object_size_m: [0.018, 0.014, 0.030]
+  object_centre_in_gripper_m: [0.0, 0.002, 0.065]
+  object_albedo: 0.25
+
+imaging:                    # an ordinary industrial CCD, not a clean drawing
+  psf_sigma_px: 0.7
+  read_noise_grey: 2.0
+  shot_noise: true
+  electrons_per_grey: 60.0
+  gain_grey: 220.0
+  offset_grey: 12.0
+  vignetting: 0.15
+  motion_blur_px: 0.0
+  bits: 8
+
 noise:
-  corner_sigma_px: 0.05     # sub-pixel corners from edge intersection
+  corner_sigma_px: 0.05     # sub-pixel corners from edge intersection (points mode)
 
 cases:
   - name: table1

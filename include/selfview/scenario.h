@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <map>
 #include <optional>
+#include <random>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -74,6 +75,46 @@ struct DisturbanceCase {
   std::map<std::string, PaperFigures> paper;  ///< the paper's table, when it has one
 };
 
+/// The parallel-jaw fingers as boxes in the gripper frame: inner faces at
+/// x = +-opening/2, `thickness` thick along x, `depth` deep along y (centred),
+/// tip faces on z = 0 and the fingers running back along -z for `length`.
+struct Fingers {
+  double opening_m = 0.050;
+  double thickness_m = 0.010;
+  double depth_m = 0.016;
+  double length_m = 0.120;
+};
+
+/// What the synthetic camera sees besides the gripper (renderer only).
+struct SceneSettings {
+  double plate_albedo = 0.80;
+  double disc_albedo = 0.06;
+  double plate_margin_m = 0.008;       ///< board beyond the outer discs' centres
+  double finger_albedo = 0.70;
+  double table_albedo = 0.75;
+  double plate_table_gap_m = 0.030;    ///< the foam block under the plate (PCC image)
+  double table_distance_m = 0.080;     ///< table beyond the fingertips (on-line frames)
+  Eigen::Vector3d to_light_in_cam = Eigen::Vector3d(0.25, 0.50, -0.83);
+  double ambient = 0.40;
+  bool object = true;                  ///< a block on the table between the fingers
+  Eigen::Vector3d object_size_m = Eigen::Vector3d(0.018, 0.014, 0.030);
+  Eigen::Vector3d object_centre_in_gripper_m = Eigen::Vector3d(0.0, 0.002, 0.065);
+  double object_albedo = 0.25;
+};
+
+/// Imaging effects of the synthetic camera (an ordinary industrial CCD).
+struct Imaging {
+  double psf_sigma_px = 0.7;        ///< Gaussian optical blur; 0 = none
+  double read_noise_grey = 2.0;     ///< standard deviation, grey levels
+  bool shot_noise = true;
+  double electrons_per_grey = 60.0; ///< conversion gain for the shot noise
+  double gain_grey = 220.0;         ///< grey levels of radiance 1
+  double offset_grey = 12.0;        ///< black level
+  double vignetting = 0.15;         ///< relative fall-off at the image corners
+  double motion_blur_px = 0.0;      ///< length of a linear motion blur; 0 = none
+  double motion_blur_angle_rad = 0.0;
+};
+
 struct Scenario {
   std::string name;
   std::string file;  ///< where it was read from
@@ -81,6 +122,9 @@ struct Scenario {
   std::vector<GripperPoint> gripper_points;  ///< inner corners first, in file order
   Mount mount;
   Plate plate;
+  Fingers fingers;
+  SceneSettings scene;
+  Imaging imaging;
   double corner_sigma_px = 0.05;
   std::uint64_t seed = 1;
   std::vector<DisturbanceCase> cases;
@@ -98,6 +142,18 @@ Scenario load_scenario(const std::string& path);
 /// motion p -> R (p - pivot) + pivot.
 Eigen::Isometry3d disturbance_cam_new_from_cam(const Eigen::Vector3d& axis_in_cam,
                                                const Eigen::Vector3d& pivot_in_cam, double angle_rad);
+
+/// One draw of a case's disturbance: the axis (jittered) and the signed angle.
+struct DisturbanceDraw {
+  Eigen::Vector3d axis_in_cam = Eigen::Vector3d::UnitY();
+  double angle_rad = 0.0;
+};
+
+/// Draws a case's disturbance as the evaluation does: the axis turned by a
+/// Gaussian angle of std axis_jitter_rad, then the size (angle, or the TCP
+/// displacement turned into an angle for the TCP at tcp_in_cam) with its spread.
+DisturbanceDraw draw_disturbance(const DisturbanceCase& c, const Eigen::Vector3d& tcp_in_cam,
+                                 std::mt19937_64& rng);
 
 /// Angle (radians, signed like the displacement) that moves a point at
 /// `point_in_cam` by |tcp_displacement_m| about the given axis and pivot: the

@@ -1,0 +1,122 @@
+// A ray-casting renderer through the real camera model. Every output pixel
+// is mapped back through the distortion (eq 4, closed form) to its exact
+// ray, which is intersected with the scene's planes and boxes, so lens
+// distortion, perspective and occlusion are exact. Pixels that straddle an
+// edge are supersampled (adaptive; flat pixels are shaded once).
+//
+// Primitives are given in the camera frame. Radiance is in [0, 1] (albedo
+// times Lambertian shading with ambient); imaging.h turns it into grey
+// levels with blur, noise and quantisation.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include "selfview/camera.h"
+
+namespace selfview::sim {
+
+/// A tileable grey texture with values around 1 (a multiplier of the albedo).
+struct Texture {
+  int size = 0;  ///< a power of two
+  std::vector<float> values;  ///< size x size, row-major
+  /// Bilinear, periodic; u and v in texels (|u|, |v| < 2^23).
+  float sample(float u, float v) const {
+    const int iu0 = int(u) - (u < float(int(u))), iv0 = int(v) - (v < float(int(v)));  // floor
+    const float a = u - float(iu0), b = v - float(iv0);
+    const int mask = size - 1;
+    const int iu = iu0 & mask, iv = iv0 & mask, ju = (iu + 1) & mask, jv = (iv + 1) & mask;
+    const float* r0 = &values[size_t(iv) * size_t(size)];
+    const float* r1 = &values[size_t(jv) * size_t(size)];
+    return (1 - b) * ((1 - a) * r0[iu] + a * r0[ju]) + b * ((1 - a) * r1[iu] + a * r1[ju]);
+  }
+};
+
+/// A table-top texture: a few octaves of value noise with a faint grain,
+/// values in about [0.7, 1.3]. Deterministic for a seed.
+std::shared_ptr<const Texture> make_table_texture(std::uint64_t seed, int size = 512);
+
+/// A material on a plane, in the plane's own x-y coordinates (metres).
+struct PlaneMaterial {
+  enum class Kind {
+    kUniform,   ///< constant albedo
+    kDiscGrid,  ///< board of albedo `albedo` with discs of `disc_albedo` at (i pitch, j pitch)
+    kTexture,   ///< a procedural texture (table top), modulating `albedo`
+  };
+  Kind kind = Kind::kUniform;
+  float albedo = 0.8f;
+  float disc_albedo = 0.05f;
+  int cols = 0, rows = 0;
+  double pitch = 0.01, disc_radius = 0.0025;
+  double texture_period_m = 0.16;  ///< the texture tile's size on the plane (largest features 1/4 of it)
+  std::shared_ptr<const Texture> texture;
+};
+
+/// The plane z = 0 of a frame, bounded to [x_min, x_max] x [y_min, y_max]
+/// in that frame (infinite bounds allowed).
+struct Plane {
+  Eigen::Isometry3d cam_from_plane = Eigen::Isometry3d::Identity();
+  double x_min = -1e9, x_max = 1e9, y_min = -1e9, y_max = 1e9;
+  PlaneMaterial material;
+};
+
+/// An axis-aligned box [lo, hi] of a frame; faces ordered -x, +x, -y, +y, -z, +z.
+struct Box {
+  Eigen::Isometry3d cam_from_box = Eigen::Isometry3d::Identity();
+  Eigen::Vector3d lo = Eigen::Vector3d::Zero(), hi = Eigen::Vector3d::Zero();
+  float albedo[6] = {0.5f, 0.5f, 0.5f, 0.5f, 0.5f, 0.5f};
+};
+
+struct Lighting {
+  Eigen::Vector3d to_light_in_cam = Eigen::Vector3d(0.0, -0.6, -0.8);  ///< towards the light
+  double ambient = 0.35;  ///< fraction of the light that is ambient
+};
+
+struct Scene {
+  std::vector<Plane> planes;
+  std::vector<Box> boxes;
+  Lighting lighting;
+  float background = 0.1f;  ///< radiance of rays that hit nothing
+};
+
+struct RenderOptions {
+  /// Samples per supersampled pixel, on a Fibonacci lattice (N-rooks: an
+  /// axis-aligned edge is resolved to 1/N of a pixel). Must be a Fibonacci number.
+  int supersamples = 34;
+  /// Coarse-pass tile size in pixels: a primitive must cover at least one
+  /// coarse sample within a tile's 3x3 neighbourhood to be tested there.
+  int tile = 8;
+};
+
+struct RenderStats {
+  int supersampled_pixels = 0;
+};
+
+/// Caches the camera's per-pixel rays; render() may be called for many scenes.
+class Renderer {
+ public:
+  explicit Renderer(const CameraModel& camera, RenderOptions options = {});
+
+  const CameraModel& camera() const { return camera_; }
+
+  /// Radiance image, row-major, width x height floats in [0, 1].
+  void render(const Scene& scene, std::vector<float>* radiance, RenderStats* stats = nullptr) const;
+
+  /// The nearest hit along the ray through a (sub)pixel: returns its distance
+  /// along the unit ray, or +inf. Used for ground-truth visibility.
+  double cast(const Scene& scene, const Eigen::Vector3d& direction_in_cam) const;
+
+ private:
+  CameraModel camera_;
+  RenderOptions options_;
+  /// The ray of pixel k (row-major): (x_u, y_u, 1), exact through the distortion.
+  Eigen::Vector3f ray(size_t k) const { return {ray_x_[k], ray_y_[k], 1.0f}; }
+  std::vector<float> ray_x_, ray_y_;  // per pixel, as separate arrays for the vectorised loops
+  std::vector<Eigen::Vector2f> lattice_;
+};
+
+}  // namespace selfview::sim

@@ -1,0 +1,70 @@
+#include "selfview/sim/imaging.h"
+
+#include <cmath>
+
+#include <opencv2/imgproc.hpp>
+
+namespace selfview::sim {
+
+double vignette_factor(const CameraModel& cam, const Imaging& im, double u, double v) {
+  const double rc2 = std::max({cam.cx * cam.cx, (cam.width - 1 - cam.cx) * (cam.width - 1 - cam.cx)}) +
+                     std::max({cam.cy * cam.cy, (cam.height - 1 - cam.cy) * (cam.height - 1 - cam.cy)});
+  const double r2 = (u - cam.cx) * (u - cam.cx) + (v - cam.cy) * (v - cam.cy);
+  return 1.0 - im.vignetting * r2 / rc2;
+}
+
+cv::Mat expose(const CameraModel& cam, const std::vector<float>& radiance, const Imaging& im,
+               std::uint64_t seed) {
+  const int W = cam.width, H = cam.height;
+  if (radiance.size() != size_t(W) * size_t(H))
+    throw std::invalid_argument("expose: radiance image size does not match the camera");
+  cv::Mat img(H, W, CV_32F);
+  std::memcpy(img.ptr<float>(), radiance.data(), radiance.size() * sizeof(float));
+
+  if (im.motion_blur_px > 0.0) {
+    // A normalised line kernel of the given length and direction.
+    const int n = 2 * int(std::ceil(0.5 * im.motion_blur_px)) + 1;
+    cv::Mat k = cv::Mat::zeros(n, n, CV_32F);
+    const double c = std::cos(im.motion_blur_angle_rad), s = std::sin(im.motion_blur_angle_rad);
+    const int steps = 8 * n;
+    for (int i = 0; i <= steps; ++i) {
+      const double t = (double(i) / steps - 0.5) * im.motion_blur_px;
+      const int x = int(std::lround(0.5 * (n - 1) + t * c)), y = int(std::lround(0.5 * (n - 1) + t * s));
+      if (x >= 0 && x < n && y >= 0 && y < n) k.at<float>(y, x) += 1.0f;
+    }
+    k /= cv::sum(k)[0];
+    cv::filter2D(img, img, -1, k, cv::Point(-1, -1), 0, cv::BORDER_REPLICATE);
+  }
+  if (im.psf_sigma_px > 0.0) {
+    const int ksize = 2 * int(std::ceil(3.5 * im.psf_sigma_px)) + 1;
+    cv::GaussianBlur(img, img, cv::Size(ksize, ksize), im.psf_sigma_px, im.psf_sigma_px, cv::BORDER_REPLICATE);
+  }
+  // grey = offset + gain * vignette * radiance, then noise of variance read^2 + signal / (e/grey).
+  cv::Mat noise(H, W, CV_32F);
+  cv::RNG rng(seed ? seed : 0x5e1f5e1fULL);
+  rng.fill(noise, cv::RNG::NORMAL, 0.0, 1.0);
+  const float off = float(im.offset_grey), read2 = float(im.read_noise_grey * im.read_noise_grey);
+  const float inv_e = im.shot_noise ? float(1.0 / im.electrons_per_grey) : 0.0f;
+  const double rc2 = std::max(cam.cx * cam.cx, (W - 1 - cam.cx) * (W - 1 - cam.cx)) +
+                     std::max(cam.cy * cam.cy, (H - 1 - cam.cy) * (H - 1 - cam.cy));
+  // gain * vignette = gain - k (du^2 + dv^2): no division in the pixel loop.
+  const float gain = float(im.gain_grey), k = float(im.gain_grey * im.vignetting / rc2);
+  std::vector<float> du2(static_cast<size_t>(W));
+  for (int u = 0; u < W; ++u) du2[size_t(u)] = float((u - cam.cx) * (u - cam.cx));
+  cv::Mat out(H, W, CV_8U);
+  for (int v = 0; v < H; ++v) {
+    const float* r = img.ptr<float>(v);
+    const float* n = noise.ptr<float>(v);
+    std::uint8_t* o = out.ptr<std::uint8_t>(v);
+    const float row_gain = gain - k * float((v - cam.cy) * (v - cam.cy));
+    for (int u = 0; u < W; ++u) {
+      const float signal = (row_gain - k * du2[size_t(u)]) * std::max(r[u], 0.0f);
+      const float g = off + signal + std::sqrt(read2 + signal * inv_e) * n[u];
+      // Round half up and clamp to 8 bits (std::lround is a libm call per pixel).
+      o[u] = std::uint8_t(std::min(255.0f, std::max(0.0f, g + 0.5f)));
+    }
+  }
+  return out;
+}
+
+}  // namespace selfview::sim

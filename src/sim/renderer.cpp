@@ -1,0 +1,371 @@
+#include "selfview/sim/renderer.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <random>
+#include <stdexcept>
+
+namespace selfview::sim {
+
+std::shared_ptr<const Texture> make_table_texture(std::uint64_t seed, int size) {
+  if (size < 64 || (size & (size - 1)) != 0)
+    throw std::invalid_argument("texture: size must be a power of two >= 64, got " + std::to_string(size));
+  auto tex = std::make_shared<Texture>();
+  tex->size = size;
+  tex->values.assign(size_t(size) * size_t(size), 1.0f);
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+  // Value noise: octave k has a (4 * 2^k)^2 lattice of random values, smoothly
+  // interpolated and periodic over the texture, amplitude halving per octave.
+  float amplitude = 0.18f;
+  for (int cells = 4; cells <= 64; cells *= 2, amplitude *= 0.5f) {
+    std::vector<float> lattice(size_t(cells) * size_t(cells));
+    for (auto& x : lattice) x = u(rng);
+    const float step = float(cells) / float(size);
+    for (int y = 0; y < size; ++y) {
+      const float fy = y * step;
+      const int y0 = int(fy) % cells, y1 = (y0 + 1) % cells;
+      float ty = fy - std::floor(fy);
+      ty = ty * ty * (3 - 2 * ty);
+      for (int x = 0; x < size; ++x) {
+        const float fx = x * step;
+        const int x0 = int(fx) % cells, x1 = (x0 + 1) % cells;
+        float tx = fx - std::floor(fx);
+        tx = tx * tx * (3 - 2 * tx);
+        const float v0 = lattice[size_t(y0) * cells + x0] * (1 - tx) + lattice[size_t(y0) * cells + x1] * tx;
+        const float v1 = lattice[size_t(y1) * cells + x0] * (1 - tx) + lattice[size_t(y1) * cells + x1] * tx;
+        tex->values[size_t(y) * size + x] += amplitude * (v0 * (1 - ty) + v1 * ty);
+      }
+    }
+  }
+  // A faint wood-like grain along the texture's x axis.
+  const float phase = u(rng) * 3.14159f;
+  for (int y = 0; y < size; ++y)
+    for (int x = 0; x < size; ++x)
+      tex->values[size_t(y) * size + x] +=
+          0.025f * std::sin(2.0f * 3.14159265f * (24.0f * y / size) + 3.0f * tex->values[size_t(y) * size + x] + phase);
+  return tex;
+}
+
+namespace {
+
+constexpr float kInf = std::numeric_limits<float>::infinity();
+
+/// A scene's primitives prepared for tracing from the camera centre.
+struct Prepared {
+  struct P {
+    Eigen::Vector3f n, o, ex, ey;
+    float c = 0;  // n . o: the plane is n . p = c
+    float x_min, x_max, y_min, y_max;
+    float shade = 1;  // Lambertian + ambient
+    float texels_per_m = 0;
+    const PlaneMaterial* m = nullptr;
+  };
+  struct B {
+    Eigen::Matrix3f Rt;  // box_from_cam rotation
+    Eigen::Vector3f ob;  // camera centre in the box frame
+    Eigen::Vector3f lo, hi;
+    float radiance[6];
+  };
+  std::vector<P> planes;
+  std::vector<B> boxes;
+  float background = 0;
+  float inv_f = 0;
+  int count() const { return int(planes.size() + boxes.size()); }
+};
+
+struct Hit {
+  float t = kInf;      // along the (non-unit) ray (x_u, y_u, 1)
+  int prim = -1;       // index: planes first, then boxes; -1 = nothing
+  int id = 0;          // distinguishes regions whose boundary is an edge
+  float radiance = 0;
+  bool near_edge = false;
+};
+
+Prepared prepare(const Scene& scene, const CameraModel& cam) {
+  Prepared pr;
+  const Eigen::Vector3d l = scene.lighting.to_light_in_cam.normalized();
+  const double amb = scene.lighting.ambient;
+  auto shade = [&](const Eigen::Vector3d& normal_towards_camera) {
+    return float(amb + (1.0 - amb) * std::max(0.0, normal_towards_camera.dot(l)));
+  };
+  for (const Plane& p : scene.planes) {
+    Prepared::P q;
+    const Eigen::Matrix3d R = p.cam_from_plane.linear();
+    const Eigen::Vector3d o = p.cam_from_plane.translation();
+    q.n = R.col(2).cast<float>();
+    q.o = o.cast<float>();
+    q.ex = R.col(0).cast<float>();
+    q.ey = R.col(1).cast<float>();
+    q.c = float(R.col(2).dot(o));
+    q.x_min = float(p.x_min);
+    q.x_max = float(p.x_max);
+    q.y_min = float(p.y_min);
+    q.y_max = float(p.y_max);
+    // The side facing the camera centre (origin) is lit.
+    const Eigen::Vector3d towards_cam = R.col(2).dot(-o) > 0 ? R.col(2) : Eigen::Vector3d(-R.col(2));
+    q.shade = shade(towards_cam);
+    q.m = &p.material;
+    if (p.material.kind == PlaneMaterial::Kind::kTexture) {
+      if (!p.material.texture) throw std::invalid_argument("renderer: a textured plane has no texture");
+      q.texels_per_m = float(p.material.texture->size / p.material.texture_period_m);
+    }
+    pr.planes.push_back(q);
+  }
+  for (const Box& b : scene.boxes) {
+    Prepared::B q;
+    const Eigen::Matrix3d R = b.cam_from_box.linear();
+    q.Rt = R.transpose().cast<float>();
+    q.ob = (-R.transpose() * b.cam_from_box.translation()).cast<float>();
+    q.lo = b.lo.cast<float>();
+    q.hi = b.hi.cast<float>();
+    for (int f = 0; f < 6; ++f) {
+      Eigen::Vector3d n = Eigen::Vector3d::Zero();
+      n(f / 2) = (f % 2) ? 1.0 : -1.0;
+      q.radiance[f] = b.albedo[f] * shade(R * n);
+    }
+    pr.boxes.push_back(q);
+  }
+  pr.background = scene.background;
+  pr.inv_f = float(1.0 / std::min(cam.fx, cam.fy));
+  return pr;
+}
+
+inline void hit_plane(const Prepared& pr, int i, const Eigen::Vector3f& d, Hit* best) {
+  const Prepared::P& q = pr.planes[size_t(i)];
+  const float nd = q.n.dot(d);
+  if (std::abs(nd) < 1e-12f) return;
+  const float t = q.c / nd;
+  if (!(t > 0.0f) || t >= best->t) return;
+  const Eigen::Vector3f rel = t * d - q.o;
+  const float x = q.ex.dot(rel), y = q.ey.dot(rel);
+  if (x < q.x_min || x > q.x_max || y < q.y_min || y > q.y_max) return;
+  const PlaneMaterial& m = *q.m;
+  float albedo = m.albedo;
+  int sub = 0;
+  bool near = false;
+  if (m.kind == PlaneMaterial::Kind::kDiscGrid) {
+    const float p = float(m.pitch);
+    const int ci = int(std::lround(x / p)), rj = int(std::lround(y / p));
+    if (ci >= 0 && ci < m.cols && rj >= 0 && rj < m.rows) {
+      const float dx = x - ci * p, dy = y - rj * p;
+      const float rr = float(m.disc_radius), d2 = dx * dx + dy * dy;
+      if (d2 < rr * rr) {
+        albedo = m.disc_albedo;
+        sub = 1 + rj * m.cols + ci;
+      }
+      // A pixel's footprint on the plane is about t / f along the image
+      // (t is the depth: d_z = 1), stretched by 1/cos of the incidence; the
+      // rim crosses the pixel if it is within the half diagonal (0.71) of it.
+      // 0.85 leaves room for the lens distortion's stretch.
+      const float fp = 0.85f * t * pr.inv_f * std::sqrt(d.squaredNorm()) / std::abs(nd);
+      near = d2 > (rr - fp) * (rr - fp) && d2 < (rr + fp) * (rr + fp);
+    }
+  } else if (m.kind == PlaneMaterial::Kind::kTexture) {
+    albedo *= m.texture->sample(x * q.texels_per_m, y * q.texels_per_m);
+  }
+  best->t = t;
+  best->prim = i;
+  best->id = ((i + 1) << 16) + sub;
+  best->radiance = albedo * q.shade;
+  best->near_edge = near;
+}
+
+inline void hit_box(const Prepared& pr, int i, const Eigen::Vector3f& d, Hit* best) {
+  const Prepared::B& b = pr.boxes[size_t(i)];
+  const Eigen::Vector3f db = b.Rt * d;
+  float tn = 0.0f, tf = best->t;
+  int face = -1;
+  for (int k = 0; k < 3; ++k) {
+    if (std::abs(db(k)) < 1e-20f) {
+      if (b.ob(k) < b.lo(k) || b.ob(k) > b.hi(k)) return;
+      continue;
+    }
+    const float inv = 1.0f / db(k);
+    float t0 = (b.lo(k) - b.ob(k)) * inv, t1 = (b.hi(k) - b.ob(k)) * inv;
+    int f0 = 2 * k;  // entering through the -k face when db(k) > 0
+    if (inv < 0) {
+      std::swap(t0, t1);
+      f0 = 2 * k + 1;
+    }
+    if (t0 > tn) {
+      tn = t0;
+      face = f0;
+    }
+    tf = std::min(tf, t1);
+    if (tn > tf) return;
+  }
+  if (face < 0 || !(tn < best->t)) return;  // camera inside the box, or farther than the best
+  const int prim = int(pr.planes.size()) + i;
+  best->t = tn;
+  best->prim = prim;
+  best->id = ((prim + 1) << 16) + 1 + face;
+  best->radiance = b.radiance[face];
+  best->near_edge = false;
+}
+
+inline Hit trace(const Prepared& pr, const Eigen::Vector3f& d, std::uint64_t mask) {
+  Hit h;
+  const int np = int(pr.planes.size());
+  while (mask) {
+    const int i = __builtin_ctzll(mask);
+    mask &= mask - 1;
+    if (i < np) hit_plane(pr, i, d, &h);
+    else hit_box(pr, i - np, d, &h);
+  }
+  if (h.prim < 0) h.radiance = pr.background;
+  return h;
+}
+
+}  // namespace
+
+Renderer::Renderer(const CameraModel& camera, RenderOptions options) : camera_(camera), options_(options) {
+  camera_.validate();
+  // Fibonacci numbers F_k with F_{k-1}: the rank-1 lattice (i/N, frac(i F_{k-1}/N)).
+  int prev = 1, fib = 1;
+  while (fib < options_.supersamples) {
+    const int next = fib + prev;
+    prev = fib;
+    fib = next;
+  }
+  if (fib != options_.supersamples || fib < 2)
+    throw std::invalid_argument("renderer: supersamples must be a Fibonacci number >= 2, got " +
+                                std::to_string(options_.supersamples));
+  if (options_.tile < 1) throw std::invalid_argument("renderer: tile must be >= 1");
+  for (int i = 0; i < fib; ++i)
+    lattice_.emplace_back(float((i + 0.5) / fib - 0.5), float(std::fmod((i * double(prev) + 0.5) / fib, 1.0) - 0.5));
+  if (options_.tile > 64) throw std::invalid_argument("renderer: tile must be <= 64");
+  ray_x_.resize(size_t(camera_.width) * size_t(camera_.height));
+  ray_y_.resize(ray_x_.size());
+  for (int v = 0; v < camera_.height; ++v)
+    for (int u = 0; u < camera_.width; ++u) {
+      const size_t k = size_t(v) * camera_.width + u;
+      const Eigen::Vector3d ray = back_project_ray(camera_, Eigen::Vector2d(u, v));
+      ray_x_[k] = float(ray.x());
+      ray_y_[k] = float(ray.y());
+    }
+}
+
+double Renderer::cast(const Scene& scene, const Eigen::Vector3d& direction_in_cam) const {
+  const Prepared pr = prepare(scene, camera_);
+  if (pr.count() > 64) throw std::invalid_argument("renderer: at most 64 primitives");
+  const std::uint64_t all = pr.count() == 64 ? ~0ull : ((1ull << pr.count()) - 1);
+  const Hit h = trace(pr, direction_in_cam.cast<float>(), all);
+  return h.prim < 0 ? std::numeric_limits<double>::infinity() : double(h.t) * direction_in_cam.norm();
+}
+
+void Renderer::render(const Scene& scene, std::vector<float>* radiance, RenderStats* stats) const {
+  const Prepared pr = prepare(scene, camera_);
+  if (pr.count() > 64) throw std::invalid_argument("renderer: at most 64 primitives");
+  const std::uint64_t all = pr.count() == 64 ? ~0ull : ((1ull << pr.count()) - 1);
+  const int W = camera_.width, H = camera_.height, T = options_.tile;
+
+  // Coarse pass: the nearest primitive at every T-th pixel.
+  const int cw = (W - 1) / T + 2, ch = (H - 1) / T + 2;
+  std::vector<int> coarse(size_t(cw) * size_t(ch));
+  for (int j = 0; j < ch; ++j)
+    for (int i = 0; i < cw; ++i) {
+      const int u = std::min(i * T, W - 1), v = std::min(j * T, H - 1);
+      coarse[size_t(j) * cw + i] = trace(pr, ray(size_t(v) * W + u), all).prim;
+    }
+  // Candidates of tile (i, j): every primitive nearest at a coarse sample of
+  // the tile's 3x3 neighbourhood of tiles.
+  const int tw = (W + T - 1) / T, th = (H + T - 1) / T;
+  std::vector<std::uint64_t> mask(size_t(tw) * size_t(th), 0);
+  for (int j = 0; j < th; ++j)
+    for (int i = 0; i < tw; ++i) {
+      std::uint64_t m = 0;
+      for (int b = std::max(0, j - 1); b <= std::min(ch - 1, j + 2); ++b)
+        for (int a = std::max(0, i - 1); a <= std::min(cw - 1, i + 2); ++a) {
+          const int p = coarse[size_t(b) * cw + a];
+          if (p >= 0) m |= 1ull << p;
+        }
+      mask[size_t(j) * tw + i] = m;
+    }
+
+  // Fine pass: one sample per pixel, tile by tile. A tile whose only
+  // candidate is an unbounded textured or uniform plane (most of an on-line
+  // frame) takes a straight loop without the per-pixel candidate walk.
+  radiance->resize(size_t(W) * size_t(H));
+  std::vector<int> ids(size_t(W) * size_t(H));
+  std::vector<std::uint8_t> near(size_t(W) * size_t(H));
+  const int np = int(pr.planes.size());
+  for (int tj = 0; tj < th; ++tj) {
+    for (int ti = 0; ti < tw; ++ti) {
+      const std::uint64_t m = mask[size_t(tj) * tw + ti];
+      const int u0 = ti * T, u1 = std::min(W, u0 + T), v0 = tj * T, v1 = std::min(H, v0 + T);
+      const int only = (m && !(m & (m - 1))) ? __builtin_ctzll(m) : -1;
+      if (only >= 0 && only < np && pr.planes[size_t(only)].m->kind != PlaneMaterial::Kind::kDiscGrid &&
+          pr.planes[size_t(only)].x_min < -1e8f && pr.planes[size_t(only)].x_max > 1e8f &&
+          pr.planes[size_t(only)].y_min < -1e8f && pr.planes[size_t(only)].y_max > 1e8f) {
+        const Prepared::P& q = pr.planes[size_t(only)];
+        const bool tex = q.m->kind == PlaneMaterial::Kind::kTexture;
+        const int id = (only + 1) << 16;
+        const float lit = q.m->albedo * q.shade, bg = pr.background;
+        // Plane coordinates (in texels) of each ray d = (x_u, y_u, 1), as
+        // straight-line float arithmetic that the compiler vectorises.
+        const float n0 = q.n.x(), n1 = q.n.y(), n2 = q.n.z(), c = q.c, kt = q.texels_per_m;
+        const float e00 = q.ex.x() * kt, e01 = q.ex.y() * kt, e02 = q.ex.z() * kt;
+        const float e10 = q.ey.x() * kt, e11 = q.ey.y() * kt, e12 = q.ey.z() * kt;
+        const float a0 = q.ex.dot(q.o) * kt, a1 = q.ey.dot(q.o) * kt;
+        float tx[64], ty[64], tt[64];
+        const int n = u1 - u0;
+        for (int v = v0; v < v1; ++v) {
+          const size_t k0 = size_t(v) * W + u0;
+          const float* xu = &ray_x_[k0];
+          const float* yu = &ray_y_[k0];
+          for (int i = 0; i < n; ++i) {
+            const float t = c / (n0 * xu[i] + n1 * yu[i] + n2);
+            tt[i] = t;
+            tx[i] = t * (e00 * xu[i] + e01 * yu[i] + e02) - a0;
+            ty[i] = t * (e10 * xu[i] + e11 * yu[i] + e12) - a1;
+          }
+          float* out = &(*radiance)[k0];
+          for (int i = 0; i < n; ++i) {
+            const bool hit = tt[i] > 0.0f && std::isfinite(tt[i]);
+            out[i] = hit ? (tex ? lit * q.m->texture->sample(tx[i], ty[i]) : lit) : bg;
+            ids[k0 + size_t(i)] = hit ? id : 0;
+            near[k0 + size_t(i)] = 0;
+          }
+        }
+        continue;
+      }
+      for (int v = v0; v < v1; ++v) {
+        for (int u = u0; u < u1; ++u) {
+          const size_t k = size_t(v) * W + u;
+          const Hit h = trace(pr, ray(k), m);
+          (*radiance)[k] = h.radiance;
+          ids[k] = h.id;
+          near[k] = h.near_edge;
+        }
+      }
+    }
+  }
+
+  // Supersample the pixels that straddle an edge.
+  int count = 0;
+  const float fx = float(camera_.fx), fy = float(camera_.fy), cx = float(camera_.cx), cy = float(camera_.cy);
+  const float kdu = float(camera_.kdu);
+  for (int v = 0; v < H; ++v) {
+    for (int u = 0; u < W; ++u) {
+      const size_t k = size_t(v) * W + u;
+      const int id = ids[k];
+      const bool edge = near[k] || (u + 1 < W && ids[k + 1] != id) || (u > 0 && ids[k - 1] != id) ||
+                        (v + 1 < H && ids[k + W] != id) || (v > 0 && ids[k - W] != id);
+      if (!edge) continue;
+      ++count;
+      const std::uint64_t m = mask[size_t(v / T) * tw + size_t(u / T)];
+      float sum = 0.0f;
+      for (const Eigen::Vector2f& o : lattice_) {
+        const float xd = (u + o.x() - cx) / fx, yd = (v + o.y() - cy) / fy;
+        const float s = 1.0f + kdu * (xd * xd + yd * yd);
+        sum += trace(pr, Eigen::Vector3f(xd * s, yd * s, 1.0f), m).radiance;
+      }
+      (*radiance)[k] = sum / float(lattice_.size());
+    }
+  }
+  if (stats) stats->supersampled_pixels = count;
+}
+
+}  // namespace selfview::sim

@@ -1,0 +1,258 @@
+#include "selfview/sim/self_viewing.h"
+
+#include <cmath>
+
+#include "selfview/camera.h"
+#include "selfview/lie.h"
+#include "selfview/sim/imaging.h"
+
+namespace selfview::sim {
+
+const char* to_string(ShotKind k) {
+  switch (k) {
+    case ShotKind::kPcc: return "pcc";
+    case ShotKind::kPlate: return "plate";
+    case ShotKind::kOnline: return "online";
+  }
+  return "unknown";
+}
+
+SelfViewSimulator::SelfViewSimulator(const Scenario& scenario, RenderOptions options)
+    : scenario_(scenario),
+      renderer_(scenario.camera, options),
+      table_texture_(make_table_texture(scenario.seed ^ 0x7ab1eULL)) {}
+
+Eigen::Vector3d SelfViewSimulator::plate_centre() const {
+  const Plate& p = scenario_.plate;
+  return {0.5 * (p.cols - 1) * p.pitch_m, 0.5 * (p.rows - 1) * p.pitch_m, 0.0};
+}
+
+namespace {
+Eigen::Isometry3d translated(const Eigen::Isometry3d& T, const Eigen::Vector3d& t) {
+  Eigen::Isometry3d out = T;
+  out.translation() += T.linear() * t;
+  return out;
+}
+}  // namespace
+
+Shot SelfViewSimulator::pcc_shot(double angle_rad, const Eigen::Vector2d& tcp_offset_m, std::uint64_t seed,
+                                 const std::optional<Disturbance>& disturbance) const {
+  Shot s;
+  s.kind = ShotKind::kPcc;
+  s.seed = seed;
+  s.disturbance = disturbance;
+  s.cam_from_gripper = scenario_.mount.cam_from_gripper();
+  if (disturbance) s.cam_from_gripper = disturbance->cam_new_from_cam * s.cam_from_gripper;
+  // Eq 7: a planar motion; the TCP near the plate centre (inside the fingertips' hull).
+  Eigen::Isometry3d plate_from_gripper = Eigen::Isometry3d::Identity();
+  plate_from_gripper.linear() = Eigen::AngleAxisd(angle_rad, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  plate_from_gripper.translation() = plate_centre() + Eigen::Vector3d(tcp_offset_m.x(), tcp_offset_m.y(), 0.0);
+  s.cam_from_plate = s.cam_from_gripper * plate_from_gripper.inverse();
+  return s;
+}
+
+Shot SelfViewSimulator::random_pcc_shot(std::mt19937_64& rng, const std::optional<Disturbance>& d) const {
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  const double angle = 15.0 * M_PI / 180.0 * u(rng);
+  const Eigen::Vector2d off(0.003 * u(rng), 0.003 * u(rng));
+  return pcc_shot(angle, off, rng(), d);
+}
+
+Shot SelfViewSimulator::plate_shot(const Eigen::Isometry3d& cam_from_plate, std::uint64_t seed) const {
+  Shot s;
+  s.kind = ShotKind::kPlate;
+  s.has_gripper = false;
+  s.cam_from_plate = cam_from_plate;
+  s.seed = seed;
+  return s;
+}
+
+Shot SelfViewSimulator::random_plate_shot(std::mt19937_64& rng) const {
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  const double tilt = 35.0 * M_PI / 180.0 * std::sqrt(u(rng));
+  const double azimuth = 2.0 * M_PI * u(rng);
+  const double roll = (u(rng) - 0.5) * 30.0 * M_PI / 180.0;
+  const double dist = 0.11 + 0.06 * u(rng);
+  const Eigen::Vector3d z(std::sin(tilt) * std::cos(azimuth), std::sin(tilt) * std::sin(azimuth), std::cos(tilt));
+  Eigen::Vector3d x = Eigen::Vector3d::UnitX() - z * z.x();
+  x = so3_exp(z * roll) * x.normalized();
+  const Eigen::Vector3d y = z.cross(x);
+  const Eigen::Vector3d aim = plate_centre() + Eigen::Vector3d(0.01 * (u(rng) - 0.5), 0.01 * (u(rng) - 0.5), 0.0);
+  Eigen::Isometry3d plate_from_cam = Eigen::Isometry3d::Identity();
+  plate_from_cam.linear() << x, y, z;
+  plate_from_cam.translation() = aim - dist * z;
+  return plate_shot(plate_from_cam.inverse(), rng());
+}
+
+Shot SelfViewSimulator::online_shot(std::uint64_t seed, const std::optional<Disturbance>& disturbance) const {
+  Shot s;
+  s.kind = ShotKind::kOnline;
+  s.has_plate = false;
+  s.seed = seed;
+  s.disturbance = disturbance;
+  s.cam_from_gripper = scenario_.mount.cam_from_gripper();
+  if (disturbance) s.cam_from_gripper = disturbance->cam_new_from_cam * s.cam_from_gripper;
+  return s;
+}
+
+Disturbance SelfViewSimulator::draw_disturbance(size_t case_index, std::mt19937_64& rng, double fraction) const {
+  const DisturbanceCase& c = scenario_.cases.at(case_index);
+  const DisturbanceDraw draw = selfview::draw_disturbance(c, scenario_.mount.cam_from_gripper().translation(), rng);
+  Disturbance d;
+  d.case_name = c.name;
+  d.axis_in_cam = draw.axis_in_cam;
+  d.angle_rad = draw.angle_rad * fraction;
+  d.cam_new_from_cam = disturbance_cam_new_from_cam(d.axis_in_cam, c.pivot_in_cam, d.angle_rad);
+  return d;
+}
+
+Scene SelfViewSimulator::scene(const Shot& shot) const {
+  const SceneSettings& cfg = scenario_.scene;
+  Scene sc;
+  sc.lighting.to_light_in_cam = cfg.to_light_in_cam;
+  sc.lighting.ambient = cfg.ambient;
+  sc.background = 0.05f;
+
+  PlaneMaterial table;
+  table.kind = PlaneMaterial::Kind::kTexture;
+  table.albedo = float(cfg.table_albedo);
+  table.texture = table_texture_;
+  table.texture_period_m = 0.16;
+
+  if (shot.has_plate) {
+    const Plate& p = scenario_.plate;
+    Plane plate;
+    plate.cam_from_plane = shot.cam_from_plate;
+    plate.x_min = -cfg.plate_margin_m;
+    plate.y_min = -cfg.plate_margin_m;
+    plate.x_max = (p.cols - 1) * p.pitch_m + cfg.plate_margin_m;
+    plate.y_max = (p.rows - 1) * p.pitch_m + cfg.plate_margin_m;
+    plate.material.kind = PlaneMaterial::Kind::kDiscGrid;
+    plate.material.albedo = float(cfg.plate_albedo);
+    plate.material.disc_albedo = float(cfg.disc_albedo);
+    plate.material.cols = p.cols;
+    plate.material.rows = p.rows;
+    plate.material.pitch = p.pitch_m;
+    plate.material.disc_radius = 0.5 * p.disc_diameter_m;
+    sc.planes.push_back(plate);
+    // The table under the foam block that carries the plate.
+    Plane below;
+    below.cam_from_plane = translated(shot.cam_from_plate, Eigen::Vector3d(0, 0, cfg.plate_table_gap_m));
+    below.material = table;
+    sc.planes.push_back(below);
+  } else {
+    Plane t;
+    t.cam_from_plane = translated(shot.cam_from_gripper, Eigen::Vector3d(0, 0, cfg.table_distance_m));
+    t.material = table;
+    sc.planes.push_back(t);
+  }
+
+  if (shot.has_gripper) {
+    const Fingers& f = scenario_.fingers;
+    const double a = 0.5 * f.opening_m, b = a + f.thickness_m, h = 0.5 * f.depth_m;
+    for (int side : {-1, 1}) {
+      Box finger;
+      finger.cam_from_box = shot.cam_from_gripper;
+      finger.lo = Eigen::Vector3d(side > 0 ? a : -b, -h, -f.length_m);
+      finger.hi = Eigen::Vector3d(side > 0 ? b : -a, h, 0.0);
+      for (float& al : finger.albedo) al = float(cfg.finger_albedo);
+      sc.boxes.push_back(finger);
+    }
+    if (shot.kind == ShotKind::kOnline && cfg.object) {
+      Box obj;
+      obj.cam_from_box = shot.cam_from_gripper;
+      obj.lo = cfg.object_centre_in_gripper_m - 0.5 * cfg.object_size_m;
+      obj.hi = cfg.object_centre_in_gripper_m + 0.5 * cfg.object_size_m;
+      for (float& al : obj.albedo) al = float(cfg.object_albedo);
+      sc.boxes.push_back(obj);
+    }
+  }
+  return sc;
+}
+
+bool SelfViewSimulator::visible(const Scene& scene, const Eigen::Vector3d& p) const {
+  if (!(p.z() > 0.0)) return false;
+  const double hit = renderer_.cast(scene, p);
+  return hit >= p.norm() * (1.0 - 1e-5);
+}
+
+FrameTruth SelfViewSimulator::truth(const Shot& shot) const {
+  FrameTruth t;
+  t.shot = shot;
+  const Scene sc = scene(shot);
+  const CameraModel& cam = scenario_.camera;
+  if (shot.has_gripper) {
+    for (const GripperPoint& g : scenario_.gripper_points) {
+      CornerTruth c;
+      c.name = g.name;
+      const Eigen::Vector3d p = shot.cam_from_gripper * g.in_gripper;
+      const auto px = project(cam, p);
+      if (px) c.px = *px;
+      c.visible = px && cam.in_image(*px) && visible(sc, p);
+      t.corners.push_back(c);
+    }
+  }
+  if (shot.has_plate) {
+    const Plate& pl = scenario_.plate;
+    const double r = 0.5 * pl.disc_diameter_m;
+    for (int row = 0; row < pl.rows; ++row)
+      for (int col = 0; col < pl.cols; ++col) {
+        DiscTruth d;
+        d.col = col;
+        d.row = row;
+        const Eigen::Vector3d centre(col * pl.pitch_m, row * pl.pitch_m, 0.0);
+        const auto px = project(cam, shot.cam_from_plate * centre);
+        if (px) d.px = *px;
+        bool ok = px && cam.in_image(*px) && visible(sc, shot.cam_from_plate * centre);
+        for (int k = 0; ok && k < 16; ++k) {
+          const double a = 2.0 * M_PI * k / 16.0;
+          const Eigen::Vector3d rim = shot.cam_from_plate * (centre + r * Eigen::Vector3d(std::cos(a), std::sin(a), 0));
+          const auto rpx = project(cam, rim);
+          ok = rpx && cam.in_image(*rpx) && visible(sc, rim);
+        }
+        d.visible = ok;
+        t.discs.push_back(d);
+      }
+  }
+  return t;
+}
+
+Frame SelfViewSimulator::render(const Shot& shot, RenderStats* stats) const {
+  Frame f;
+  std::vector<float> radiance;
+  renderer_.render(scene(shot), &radiance, stats);
+  f.image = expose(scenario_.camera, radiance, scenario_.imaging, shot.seed);
+  f.truth = truth(shot);
+  return f;
+}
+
+nlohmann::json matrix_json(const Eigen::Isometry3d& T) {
+  nlohmann::json m = nlohmann::json::array();
+  for (int r = 0; r < 4; ++r) m.push_back({T(r, 0), T(r, 1), T(r, 2), T(r, 3)});
+  return m;
+}
+
+nlohmann::json to_json(const FrameTruth& t, const std::string& image_file) {
+  nlohmann::json j;
+  j["image"] = image_file;
+  j["kind"] = to_string(t.shot.kind);
+  j["seed"] = t.shot.seed;
+  j["cam_from_gripper"] = t.shot.has_gripper ? matrix_json(t.shot.cam_from_gripper) : nlohmann::json(nullptr);
+  j["cam_from_plate"] = t.shot.has_plate ? matrix_json(t.shot.cam_from_plate) : nlohmann::json(nullptr);
+  j["corners"] = nlohmann::json::object();
+  for (const auto& c : t.corners) j["corners"][c.name] = {{"px", {c.px.x(), c.px.y()}}, {"visible", c.visible}};
+  j["discs"] = nlohmann::json::array();
+  for (const auto& d : t.discs) j["discs"].push_back({d.px.x(), d.px.y(), d.visible});
+  if (t.shot.disturbance) {
+    const Disturbance& d = *t.shot.disturbance;
+    j["disturbance"] = {{"case", d.case_name},
+                        {"angle_rad", d.angle_rad},
+                        {"axis_in_cam", {d.axis_in_cam.x(), d.axis_in_cam.y(), d.axis_in_cam.z()}},
+                        {"cam_new_from_cam", matrix_json(d.cam_new_from_cam)}};
+  } else {
+    j["disturbance"] = nullptr;
+  }
+  return j;
+}
+
+}  // namespace selfview::sim

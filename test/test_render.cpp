@@ -1,0 +1,341 @@
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "selfview/pcc.h"
+#include "selfview/sim/imaging.h"
+#include "selfview/sim/self_viewing.h"
+
+using namespace selfview;
+using namespace selfview::sim;
+
+namespace {
+
+const std::string kPaper = std::string(SELFVIEW_SOURCE_DIR) + "/config/scenarios/paper.yaml";
+
+const Scenario& paper() {
+  static const Scenario s = load_scenario(kPaper);
+  return s;
+}
+
+/// Angle between the ray of a pixel and a 3D point, as pixels at the focal length.
+double ray_error_px(const CameraModel& cam, const Eigen::Vector2d& px, const Eigen::Vector3d& p) {
+  const Eigen::Vector3d ray = back_project_ray(cam, px).normalized();
+  return cam.fx * ray.cross(p.normalized()).norm();
+}
+
+Plane uniform_plane(const Eigen::Isometry3d& cam_from_plane, float albedo) {
+  Plane p;
+  p.cam_from_plane = cam_from_plane;
+  p.material.albedo = albedo;
+  return p;
+}
+
+Eigen::Isometry3d facing(double z) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.translation() << 0, 0, z;
+  return T;
+}
+
+}  // namespace
+
+TEST(Render, GroundTruthAgreesWithTheCameraModelsRays) {
+  const SelfViewSimulator sim(paper());
+  std::mt19937_64 rng(1);
+  for (int k = 0; k < 3; ++k) {
+    const Shot shot = k == 0 ? sim.random_pcc_shot(rng) : k == 1 ? sim.random_plate_shot(rng) : sim.online_shot(5);
+    const FrameTruth t = sim.truth(shot);
+    for (size_t i = 0; i < t.corners.size(); ++i) {
+      const Eigen::Vector3d p = shot.cam_from_gripper * paper().gripper_points[i].in_gripper;
+      EXPECT_LT((t.corners[i].px - *project(paper().camera, p)).norm(), 1e-9);
+      EXPECT_LT(ray_error_px(paper().camera, t.corners[i].px, p), 1e-9) << t.corners[i].name;
+    }
+    for (const DiscTruth& d : t.discs) {
+      const Eigen::Vector3d c = shot.cam_from_plate *
+                                Eigen::Vector3d(d.col * paper().plate.pitch_m, d.row * paper().plate.pitch_m, 0);
+      if (c.z() > 0) {
+        EXPECT_LT(ray_error_px(paper().camera, d.px, c), 1e-9);
+      }
+    }
+  }
+}
+
+TEST(Render, PccShotSatisfiesThePlaneCoincidenceConstraint) {
+  const SelfViewSimulator sim(paper());
+  std::mt19937_64 rng(2);
+  const Shot shot = sim.random_pcc_shot(rng);
+  const Eigen::Isometry3d plate_from_gripper = shot.cam_from_plate.inverse() * shot.cam_from_gripper;
+  // Eq 5 with m = z: rotation about z only, no translation along z.
+  EXPECT_LT((plate_from_gripper.linear().col(2) - Eigen::Vector3d::UnitZ()).norm(), 1e-12);
+  EXPECT_LT(std::abs(plate_from_gripper.translation().z()), 1e-12);
+  // The plate centre lies inside the fingertips' hull (the inner rectangle here).
+  const Eigen::Vector3d centre_in_gripper = plate_from_gripper.inverse() * sim.plate_centre();
+  EXPECT_LT(std::abs(centre_in_gripper.x()), 0.5 * paper().fingers.opening_m);
+  EXPECT_LT(std::abs(centre_in_gripper.y()), 0.5 * paper().fingers.depth_m);
+  // Every corner is seen; the discs under the fingertips are hidden.
+  const FrameTruth t = sim.truth(shot);
+  for (const auto& c : t.corners) EXPECT_TRUE(c.visible) << c.name;
+  int hidden_in_view = 0;
+  for (const auto& d : t.discs) hidden_in_view += !d.visible && paper().camera.in_image(d.px, 20.0);
+  EXPECT_GT(hidden_in_view, 4);
+}
+
+namespace {
+/// Per-row edge positions of a dark box edge (slanted 10 deg from the image
+/// vertical) in front of a bright plane, measured from the anti-aliased
+/// profile, beside the analytic positions of the projected 3D edge.
+struct EdgeRows {
+  std::vector<double> v, measured, measured_psf, analytic;
+};
+
+EdgeRows measure_edge(const CameraModel& cam, const RenderOptions& options) {
+  const Renderer r(cam, options);
+  Scene sc;
+  sc.lighting.ambient = 1.0;
+  sc.planes.push_back(uniform_plane(facing(0.2), 0.8f));
+  Box box;
+  box.cam_from_box.linear() = Eigen::AngleAxisd(10.0 * M_PI / 180.0, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  box.cam_from_box.translation() << 0.005, 0.0, 0.1;
+  box.lo << -0.2, -0.2, 0.0;
+  box.hi << 0.0, 0.2, 0.01;
+  for (float& a : box.albedo) a = 0.2f;
+  sc.boxes.push_back(box);
+  std::vector<float> rad;
+  r.render(sc, &rad);
+  // Through the optical blur too: a symmetric PSF moves no straight edge.
+  cv::Mat img(cam.height, cam.width, CV_32F, rad.data()), psf;
+  cv::GaussianBlur(img, psf, cv::Size(7, 7), 0.7, 0.7, cv::BORDER_REPLICATE);
+  const Eigen::Vector3d P0 = box.cam_from_box * Eigen::Vector3d::Zero();
+  const Eigen::Vector3d D = box.cam_from_box.linear() * Eigen::Vector3d::UnitY();
+  EdgeRows e;
+  for (int v = 100; v < 476; ++v) {
+    // Analytic: the point of the 3D edge that projects onto this row (secant).
+    double s0 = -0.01, s1 = 0.01;
+    for (int it = 0; it < 60; ++it) {
+      const double f0 = project(cam, P0 + s0 * D)->y() - v, f1 = project(cam, P0 + s1 * D)->y() - v;
+      if (std::abs(f1 - f0) < 1e-15) break;
+      const double s2 = s1 - f1 * (s1 - s0) / (f1 - f0);
+      s0 = s1;
+      s1 = s2;
+    }
+    const double u_true = project(cam, P0 + s1 * D)->x();
+    // Measured: the bright plane covers x > edge, so sum of coverage = (u1 + 0.5) - edge.
+    const int u0 = int(u_true) - 8, u1 = int(u_true) + 8;
+    auto edge_of = [&](const float* row) {
+      double cover = 0.0;
+      for (int u = u0; u <= u1; ++u) cover += (row[u] - 0.2) / (0.8 - 0.2);
+      return u1 + 0.5 - cover;
+    };
+    e.v.push_back(v);
+    e.analytic.push_back(u_true);
+    e.measured.push_back(edge_of(&rad[size_t(v) * cam.width]));
+    e.measured_psf.push_back(edge_of(psf.ptr<float>(v)));
+  }
+  return e;
+}
+
+/// Largest gap between quadratic fits u(v) of two edges (the lens bends it).
+double fitted_gap(const std::vector<double>& v, const std::vector<double>& a, const std::vector<double>& b) {
+  Eigen::MatrixXd A(v.size(), 3);
+  Eigen::VectorXd d(v.size());
+  for (size_t i = 0; i < v.size(); ++i) {
+    const double x = (v[i] - 288.0) / 288.0;
+    A.row(long(i)) << 1.0, x, x * x;
+    d(long(i)) = a[i] - b[i];
+  }
+  const Eigen::Vector3d c = A.colPivHouseholderQr().solve(d);
+  return (A * c).cwiseAbs().maxCoeff();
+}
+
+double rms_gap(const std::vector<double>& a, const std::vector<double>& b) {
+  double s = 0;
+  for (size_t i = 0; i < a.size(); ++i) s += (a[i] - b[i]) * (a[i] - b[i]);
+  return std::sqrt(s / double(a.size()));
+}
+}  // namespace
+
+TEST(Render, AStraightEdgeIsAntiAliasedToItsAnalyticPosition) {
+  const EdgeRows e = measure_edge(paper().camera, RenderOptions{});
+  std::printf("edge: fitted gap %.4f px (%.4f with PSF), per-row rms %.4f px (%.4f with PSF)\n",
+              fitted_gap(e.v, e.measured, e.analytic), fitted_gap(e.v, e.measured_psf, e.analytic),
+              rms_gap(e.measured, e.analytic), rms_gap(e.measured_psf, e.analytic));
+  // The edge a detector fits (a line, bent by the lens) is where the analytic edge is.
+  EXPECT_LT(fitted_gap(e.v, e.measured, e.analytic), 0.02);
+  EXPECT_LT(fitted_gap(e.v, e.measured_psf, e.analytic), 0.02);
+  // Row by row, the anti-aliasing itself: 34 lattice samples give about 1/80 px rms.
+  EXPECT_LT(rms_gap(e.measured, e.analytic), 0.015);
+  EXPECT_LT(rms_gap(e.measured_psf, e.analytic), 0.015);
+}
+
+TEST(Render, MoreSupersamplesResolveEdgesFiner) {
+  RenderOptions coarse;
+  coarse.supersamples = 13;
+  const EdgeRows a = measure_edge(paper().camera, coarse);
+  const EdgeRows b = measure_edge(paper().camera, RenderOptions{});
+  EXPECT_LT(rms_gap(b.measured, b.analytic), 0.6 * rms_gap(a.measured, a.analytic));
+  RenderOptions bad;
+  bad.supersamples = 30;
+  EXPECT_THROW(Renderer(paper().camera, bad), std::invalid_argument);
+}
+
+TEST(Render, DiscEllipseCentreIsOffTheProjectedCentreAsPerspectivePredicts) {
+  // No lens distortion here so that the image of the circle is exactly a conic.
+  CameraModel cam = CameraModel::paper(768, 576, 962.0, 0.0);
+  const Renderer r(cam);
+  Plane plate;
+  plate.cam_from_plane = Eigen::Isometry3d::Identity();
+  plate.cam_from_plane.linear() = Eigen::AngleAxisd(0.9, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  plate.cam_from_plane.translation() << 0.01, -0.005, 0.1;
+  plate.material.kind = PlaneMaterial::Kind::kDiscGrid;
+  plate.material.albedo = 0.8f;
+  plate.material.disc_albedo = 0.1f;
+  plate.material.cols = plate.material.rows = 1;
+  plate.material.disc_radius = 0.008;
+  plate.material.pitch = 0.05;  // one disc; the grid's cells are a pitch wide
+  Scene sc;
+  sc.lighting.ambient = 1.0;
+  sc.planes.push_back(plate);
+  std::vector<float> rad;
+  r.render(sc, &rad);
+  // Area centroid of the dark blob (coverage-weighted).
+  double sw = 0, su = 0, sv = 0;
+  for (int v = 0; v < cam.height; ++v)
+    for (int u = 0; u < cam.width; ++u) {
+      const double w = (0.8 - rad[size_t(v) * cam.width + u]) / 0.7;
+      sw += w;
+      su += w * u;
+      sv += w * v;
+    }
+  const Eigen::Vector2d centroid(su / sw, sv / sw);
+  // The image conic of the circle: C = H^-T diag(1, 1, -r^2) H^-1, H = K [r1 r2 t].
+  Eigen::Matrix3d K;
+  K << cam.fx, 0, cam.cx, 0, cam.fy, cam.cy, 0, 0, 1;
+  Eigen::Matrix3d H;
+  H << plate.cam_from_plane.linear().col(0), plate.cam_from_plane.linear().col(1), plate.cam_from_plane.translation();
+  H = K * H;
+  const Eigen::Matrix3d Hi = H.inverse();
+  const Eigen::Matrix3d C = Hi.transpose() * Eigen::Vector3d(1, 1, -0.008 * 0.008).asDiagonal() * Hi;
+  const Eigen::Vector2d conic_centre = -C.topLeftCorner<2, 2>().inverse() * C.topRightCorner<2, 1>();
+  const Eigen::Vector2d projected = *project(cam, plate.cam_from_plane.translation());
+  std::printf("disc: centroid - conic centre %.4f px, projected centre - conic centre %.3f px\n",
+              (centroid - conic_centre).norm(), (projected - conic_centre).norm());
+  EXPECT_LT((centroid - conic_centre).norm(), 0.02);
+  EXPECT_GT((projected - conic_centre).norm(), 0.5);  // the bias a detector must correct
+}
+
+TEST(Render, NoiseStatisticsMatchTheConfiguration) {
+  const CameraModel cam = paper().camera;
+  const Renderer r(cam);
+  Scene sc;
+  sc.lighting.ambient = 1.0;
+  sc.planes.push_back(uniform_plane(facing(0.2), 0.5f));
+  std::vector<float> rad;
+  r.render(sc, &rad);
+  Imaging im = paper().imaging;
+  im.vignetting = 0.0;
+  im.psf_sigma_px = 0.0;
+  for (bool shot : {true, false}) {
+    im.shot_noise = shot;
+    const cv::Mat img = expose(cam, rad, im, 42);
+    cv::Scalar mean, std;
+    cv::meanStdDev(img, mean, std);
+    const double g = expected_grey(im, 0.5);
+    EXPECT_NEAR(mean[0], g, 0.05);
+    const double var = noise_variance(im, g) + 1.0 / 12.0;  // + uniform quantisation
+    EXPECT_NEAR(std[0] * std[0] / var, 1.0, 0.03) << "shot noise " << shot;
+  }
+  // Vignetting darkens the corners by the configured fraction.
+  im.vignetting = 0.15;
+  im.read_noise_grey = 0.0;
+  im.shot_noise = false;
+  const cv::Mat img = expose(cam, rad, im, 1);
+  const double centre = img.at<std::uint8_t>(288, 384), corner = img.at<std::uint8_t>(0, 0);
+  EXPECT_NEAR((corner - im.offset_grey) / (centre - im.offset_grey), 0.85, 0.01);
+}
+
+TEST(Render, SameSeedSameBytesOtherSeedOtherBytes) {
+  const SelfViewSimulator sim(paper());
+  std::mt19937_64 a(9), b(9), c(10);
+  const cv::Mat x = sim.render(sim.random_pcc_shot(a)).image;
+  const cv::Mat y = sim.render(sim.random_pcc_shot(b)).image;
+  const cv::Mat z = sim.render(sim.random_pcc_shot(c)).image;
+  ASSERT_EQ(x.size(), y.size());
+  EXPECT_EQ(cv::norm(x, y, cv::NORM_INF), 0.0);
+  EXPECT_GT(cv::norm(x, z, cv::NORM_INF), 0.0);
+}
+
+TEST(Render, OccludedAndOutOfViewCornersAreNotVisible) {
+  Scenario s = paper();
+  // A block standing over the inner right back corner hides it.
+  s.scene.object = true;
+  s.scene.object_size_m << 0.01, 0.01, 0.03;
+  s.scene.object_centre_in_gripper_m << 0.018, 0.004, -0.016;
+  SelfViewSimulator sim(s);
+  FrameTruth t = sim.truth(sim.online_shot(1));
+  for (const auto& c : t.corners) EXPECT_EQ(c.visible, c.name != "inner_right_back") << c.name;
+  // A camera turned far to the left (about -y) loses the right fingertip corners.
+  Disturbance d;
+  d.cam_new_from_cam = disturbance_cam_new_from_cam(Eigen::Vector3d::UnitY(), Eigen::Vector3d::Zero(), -0.3);
+  t = sim.truth(sim.online_shot(1, d));
+  for (const auto& c : t.corners)
+    if (c.name.find("right") != std::string::npos) {
+      EXPECT_FALSE(c.visible) << c.name;
+    }
+}
+
+TEST(Render, FingertipEdgeContrastIsThatOfAnIndustrialCcd) {
+  // 50-120 grey levels between each visible finger face and what lies beside
+  // it at the fingertip (plate board in the PCC image, table on-line).
+  const Scenario& s = paper();
+  const Eigen::Vector3d l = s.scene.to_light_in_cam.normalized();
+  const auto grey = [&](double albedo, const Eigen::Vector3d& n_in_cam) {
+    return s.imaging.gain_grey * albedo * (s.scene.ambient + (1 - s.scene.ambient) * std::max(0.0, n_in_cam.dot(l)));
+  };
+  const Eigen::Matrix3d R = s.mount.cam_from_gripper().linear();
+  const double plate = grey(s.scene.plate_albedo, R * -Eigen::Vector3d::UnitZ());
+  const double table = grey(s.scene.table_albedo, R * -Eigen::Vector3d::UnitZ());
+  for (const Eigen::Vector3d& n : {Eigen::Vector3d(-Eigen::Vector3d::UnitY()), Eigen::Vector3d(Eigen::Vector3d::UnitX()),
+                                   Eigen::Vector3d(-Eigen::Vector3d::UnitX())}) {
+    const double finger = grey(s.scene.finger_albedo, R * n);
+    EXPECT_GE(plate - finger, 50.0) << n.transpose();
+    EXPECT_LE(plate - finger, 120.0) << n.transpose();
+    EXPECT_GE(table - finger, 50.0) << n.transpose();
+    EXPECT_LE(table - finger, 120.0) << n.transpose();
+  }
+}
+
+TEST(Cli, RenderWritesPngsAndGroundTruth) {
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::path(::testing::TempDir()) / "selfview_render";
+  fs::remove_all(dir);
+  const std::string cmd = std::string(SELFVIEW_CLI) + " render " + kPaper +
+                          " --kind online --case table2 --sequence --count 2 --out " + dir.string() + " > /dev/null";
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+  const cv::Mat img = cv::imread((dir / "online_0001.png").string(), cv::IMREAD_UNCHANGED);
+  ASSERT_FALSE(img.empty());
+  EXPECT_EQ(img.type(), CV_8UC1);
+  EXPECT_EQ(img.cols, 768);
+  std::ifstream in(dir / "online_0001.json");
+  const nlohmann::json j = nlohmann::json::parse(in);
+  EXPECT_EQ(j["image"], "online_0001.png");
+  EXPECT_EQ(j["cam_from_gripper"].size(), 4u);
+  EXPECT_TRUE(j["cam_from_plate"].is_null());
+  EXPECT_EQ(j["corners"].size(), 6u);
+  EXPECT_EQ(j["corners"]["inner_left_front"]["px"].size(), 2u);
+  EXPECT_EQ(j["disturbance"]["case"], "table2");
+  // The sequence ramps from no disturbance to the full one.
+  std::ifstream first(dir / "online_0000.json");
+  EXPECT_EQ(nlohmann::json::parse(first)["disturbance"]["angle_rad"], 0.0);
+  EXPECT_GT(std::abs(j["disturbance"]["angle_rad"].get<double>()), 0.03);
+  // Bad input: an unknown case is named.
+  const std::string bad = std::string(SELFVIEW_CLI) + " render " + kPaper + " --case nope --out " +
+                          dir.string() + " 2> " + (dir / "err.txt").string();
+  EXPECT_NE(std::system(bad.c_str()), 0);
+  std::ifstream e(dir / "err.txt");
+  EXPECT_NE(std::string(std::istreambuf_iterator<char>(e), {}).find("'nope'"), std::string::npos);
+}
