@@ -34,7 +34,7 @@ find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
 if(SELFVIEW_ROS)
   catkin_package(
     INCLUDE_DIRS include
-    LIBRARIES selfview_core
+    LIBRARIES selfview_core selfview_detect
     CATKIN_DEPENDS roscpp
     DEPENDS EIGEN3 YAML_CPP OpenCV)
   message(STATUS "selfview: building as a catkin package")
@@ -60,8 +60,17 @@ target_include_directories(selfview_core SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
 target_compile_options(selfview_core PRIVATE ${SELFVIEW_WARNINGS})
 set_target_properties(selfview_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
+# The image front-end: plate detection and fingertip corners.
+add_library(selfview_detect
+  src/detect/plate.cpp
+  src/detect/corners.cpp
+  src/detect/evaluate_corners.cpp)
+target_link_libraries(selfview_detect PUBLIC selfview_core)
+target_compile_options(selfview_detect PRIVATE ${SELFVIEW_WARNINGS})
+set_target_properties(selfview_detect PROPERTIES POSITION_INDEPENDENT_CODE ON)
+
 add_executable(selfview src/cli/main.cpp)
-target_link_libraries(selfview PRIVATE selfview_core CLI11::CLI11)
+target_link_libraries(selfview PRIVATE selfview_detect CLI11::CLI11)
 target_compile_options(selfview PRIVATE ${SELFVIEW_WARNINGS})
 
 # --- tests -------------------------------------------------------------------
@@ -99,6 +108,11 @@ if(SELFVIEW_BUILD_TESTS)
   selfview_add_gtest(test_evaluate test/test_evaluate.cpp)
   selfview_add_gtest(test_render test/test_render.cpp)
   add_dependencies(test_render selfview)
+  selfview_add_gtest(test_plate_detect test/test_plate_detect.cpp)
+  target_link_libraries(test_plate_detect selfview_detect)
+  selfview_add_gtest(test_corners test/test_corners.cpp)
+  target_link_libraries(test_corners selfview_detect)
+  add_dependencies(test_corners selfview)
   add_dependencies(test_evaluate selfview)
 endif()
 
@@ -106,9 +120,9 @@ endif()
 if(SELFVIEW_BUILD_BENCHMARKS)
   find_package(benchmark QUIET)
   if(benchmark_FOUND)
-    foreach(b bench_geometry bench_render)
+    foreach(b bench_geometry bench_render bench_detect bench_corners)
       add_executable(${b} bench/${b}.cpp)
-      target_link_libraries(${b} PRIVATE selfview_core benchmark::benchmark)
+      target_link_libraries(${b} PRIVATE selfview_detect benchmark::benchmark)
       target_compile_options(${b} PRIVATE ${SELFVIEW_WARNINGS})
       target_compile_definitions(${b} PRIVATE SELFVIEW_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
     endforeach()
@@ -119,7 +133,7 @@ endif()
 
 # --- install -------------------------------------------------------------------
 if(SELFVIEW_ROS)
-  install(TARGETS selfview_core selfview
+  install(TARGETS selfview_core selfview_detect selfview
     ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
     LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
     RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
@@ -127,7 +141,7 @@ if(SELFVIEW_ROS)
   install(DIRECTORY config launch DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 else()
   include(GNUInstallDirs)
-  install(TARGETS selfview_core selfview
+  install(TARGETS selfview_core selfview_detect selfview
     ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
     LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
     RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -6,16 +6,14 @@
 
 #include "selfview/sim/imaging.h"
 #include "selfview/sim/self_viewing.h"
+#include "../test/paper_scenario.h"
 
 using namespace selfview;
 using namespace selfview::sim;
 
 namespace {
 
-const Scenario& paper() {
-  static const Scenario s = load_scenario(std::string(SELFVIEW_SOURCE_DIR) + "/config/scenarios/paper.yaml");
-  return s;
-}
+const Scenario& paper() { return selfview::test::paper_scenario(); }
 
 Shot shot_of(const SelfViewSimulator& sim, int kind) {
   std::mt19937_64 rng(3);

@@ -10,6 +10,7 @@
 #include "selfview/pcc.h"
 #include "selfview/sim/imaging.h"
 #include "selfview/sim/self_viewing.h"
+#include "paper_scenario.h"
 
 using namespace selfview;
 using namespace selfview::sim;
@@ -18,10 +19,7 @@ namespace {
 
 const std::string kPaper = std::string(SELFVIEW_SOURCE_DIR) + "/config/scenarios/paper.yaml";
 
-const Scenario& paper() {
-  static const Scenario s = load_scenario(kPaper);
-  return s;
-}
+const Scenario& paper() { return selfview::test::paper_scenario(); }
 
 /// Angle between the ray of a pixel and a 3D point, as pixels at the focal length.
 double ray_error_px(const CameraModel& cam, const Eigen::Vector2d& px, const Eigen::Vector3d& p) {

@@ -1,6 +1,9 @@
 // selfview: the command-line front end of the core library.
 //   selfview evaluate SCENARIO --mode points [--json OUT] [--trials N] [--seed S]
 //   selfview render SCENARIO --kind pcc|plate|online --count N --out DIR [--case NAME] [--seed S]
+//   selfview detect plate --pattern SPEC IMAGE --json OUT [--scenario SCENARIO]
+//   selfview detect corners --scenario SCENARIO --cam-from-gripper POSE IMAGE --json OUT [--acquire]
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <random>
@@ -13,9 +16,14 @@
 #include "selfview/evaluate.h"
 #include "selfview/io.h"
 #include "selfview/scenario.h"
+#include "selfview/detect/corners.h"
+#include "selfview/detect/evaluate_corners.h"
+#include "selfview/detect/plate.h"
 #include "selfview/sim/self_viewing.h"
 
+#include <fstream>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 namespace {
 
@@ -27,7 +35,15 @@ int run_evaluate(const std::string& scenario_path, const std::string& mode, cons
   opt.trials = trials;
   opt.seed = seed;
   opt.corner_sigma_px = sigma;
-  if (mode != "points") throw std::invalid_argument("--mode: only 'points' is available");
+  if (mode == "corners") {
+    selfview::detect::CornerEvaluationOptions co;
+    if (trials) co.frames = *trials;
+    co.seed = seed.value_or(s.seed);
+    const auto ev = selfview::detect::evaluate_corners(s, co);
+    if (!json_out.empty()) selfview::write_file_atomic(json_out, selfview::detect::to_json(ev).dump(2) + "\n");
+    if (!quiet) std::cout << selfview::detect::format_table(ev);
+    return 0;
+  }
   const selfview::EvaluationReport r = selfview::evaluate_points(s, opt);
   if (!json_out.empty()) selfview::write_file_atomic(json_out, selfview::to_json(r).dump(2) + "\n");
   if (!quiet) std::cout << selfview::format_table(r);
@@ -85,6 +101,101 @@ int run_render(const RenderArgs& a) {
   return 0;
 }
 
+cv::Mat read_grey(const std::string& path) {
+  const cv::Mat img = cv::imread(path, cv::IMREAD_UNCHANGED);
+  if (img.empty()) throw selfview::FileError(path + ": cannot read the image (missing, empty or not an image)");
+  if (img.type() == CV_8UC1) return img;
+  cv::Mat grey;
+  if (img.depth() != CV_8U) throw selfview::FileError(path + ": expected an 8-bit image");
+  cv::cvtColor(img, grey, img.channels() == 4 ? cv::COLOR_BGRA2GRAY : cv::COLOR_BGR2GRAY);
+  return grey;
+}
+
+/// A pose from a `selfview render` ground-truth JSON (its cam_from_gripper)
+/// or a file holding a 4x4 row-major JSON list.
+Eigen::Isometry3d read_pose(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw selfview::FileError(path + ": cannot open the pose file");
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(in);
+  } catch (const std::exception& e) {
+    throw selfview::FileError(path + ": not valid JSON: " + e.what());
+  }
+  const nlohmann::json m = j.is_object() ? j.value("cam_from_gripper", nlohmann::json()) : j;
+  if (!m.is_array() || m.size() != 4)
+    throw selfview::FileError(path + ": expected a 4x4 row-major list, or an object with key 'cam_from_gripper'");
+  Eigen::Matrix4d T;
+  for (int r = 0; r < 4; ++r) {
+    if (!m[size_t(r)].is_array() || m[size_t(r)].size() != 4)
+      throw selfview::FileError(path + ": row " + std::to_string(r) + " of the pose is not 4 numbers");
+    for (int c = 0; c < 4; ++c) {
+      if (!m[size_t(r)][size_t(c)].is_number() || !std::isfinite(m[size_t(r)][size_t(c)].get<double>()))
+        throw selfview::FileError(path + ": pose entry (" + std::to_string(r) + "," + std::to_string(c) +
+                                  ") is not a finite number");
+      T(r, c) = m[size_t(r)][size_t(c)].get<double>();
+    }
+  }
+  const Eigen::Matrix3d R = T.topLeftCorner<3, 3>();
+  if ((R.transpose() * R - Eigen::Matrix3d::Identity()).norm() > 1e-6 || R.determinant() < 0.0 ||
+      T.row(3) != Eigen::RowVector4d(0, 0, 0, 1))
+    throw selfview::FileError(path + ": the pose is not a rigid transform");
+  Eigen::Isometry3d out;
+  out.matrix() = T;
+  return out;
+}
+
+int run_detect_plate(const std::string& pattern, const std::string& image, const std::string& json_out,
+                     const std::string& scenario) {
+  using namespace selfview::detect;
+  const PlatePattern p = PlatePattern::parse(pattern);
+  std::optional<selfview::CameraModel> cam;
+  if (!scenario.empty()) cam = selfview::load_scenario(scenario).camera;
+  const PlateDetection d = detect_plate(read_grey(image), p, PlateDetectOptions{}, cam ? &*cam : nullptr);
+  nlohmann::json j;
+  j["image"] = image;
+  j["pattern"] = pattern;
+  j["points"] = nlohmann::json::array();
+  for (const PlatePoint& pt : d.points)
+    j["points"].push_back({{"index", {pt.index.x(), pt.index.y()}}, {"px", {pt.px.x(), pt.px.y()}}});
+  j["rejected"] = d.rejected ? nlohmann::json(*d.rejected) : nlohmann::json(nullptr);
+  if (!json_out.empty()) selfview::write_file_atomic(json_out, j.dump(2) + "\n");
+  std::cout << (d.rejected ? "rejected: " + *d.rejected : std::to_string(d.points.size()) + " points") << "\n";
+  return 0;
+}
+
+int run_detect_corners(const std::string& scenario, const std::string& pose, const std::string& image,
+                       const std::string& json_out, bool acquire) {
+  using namespace selfview::detect;
+  const selfview::Scenario s = selfview::load_scenario(scenario);
+  const Eigen::Isometry3d T = read_pose(pose);
+  const cv::Mat img = read_grey(image);
+  const auto models = corner_models(s, T);
+  const auto obs = acquire ? acquire_corners(img, s.camera, models, T) : extract_corners(img, s.camera, models, T);
+  nlohmann::json j;
+  j["image"] = image;
+  j["corners"] = nlohmann::json::object();
+  int seen = 0;
+  for (const CornerObservation& o : obs) {
+    const CornerQuality& q = o.quality;
+    nlohmann::json c = {{"px", {o.px.x(), o.px.y()}},
+                        {"visible", o.visible},
+                        {"quality",
+                         {{"residual_px", {q.residual_px[0], q.residual_px[1]}},
+                          {"inliers", {q.inliers[0], q.inliers[1]}},
+                          {"angle_deg", q.angle_deg},
+                          {"gradient", q.gradient},
+                          {"offset_px", q.offset_px},
+                          {"search_radius_px", q.search_radius_px}}}};
+    if (!o.visible) c["reason"] = o.reason;
+    j["corners"][o.name] = c;
+    seen += o.visible;
+  }
+  if (!json_out.empty()) selfview::write_file_atomic(json_out, j.dump(2) + "\n");
+  std::cout << seen << " of " << obs.size() << " corners visible\n";
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -99,8 +210,10 @@ int main(int argc, char** argv) {
   CLI::App* eval = app.add_subcommand(
       "evaluate", "Run the on-line methods on a scenario's disturbance cases and report TCP errors");
   eval->add_option("scenario", scenario, "scenario YAML file")->required()->check(CLI::ExistingFile);
-  eval->add_option("--mode", mode, "points: simulate corner observations")
-      ->check(CLI::IsMember({"points"}));
+  eval->add_option("--mode", mode,
+                   "points: the on-line methods on simulated corner observations; "
+                   "corners: the corner extractor on rendered images (--trials = frames per row)")
+      ->check(CLI::IsMember({"points", "corners"}));
   eval->add_option("--json", json_out, "write the report as JSON to this file (atomically)");
   eval->add_option("--trials", trials, "trials per case (overrides the file)")->check(CLI::PositiveNumber);
   eval->add_option("--seed", seed, "random seed (overrides the file)");
@@ -120,10 +233,35 @@ int main(int argc, char** argv) {
   render->add_option("--seed", ra.seed, "random seed (overrides the file)");
   render->add_flag("--sequence", ra.sequence, "with --case: ramp one disturbance from 0 to full over the images");
 
+  CLI::App* detect = app.add_subcommand("detect", "Detect the calibration plate or the fingertip corners in an image");
+  detect->require_subcommand(1);
+  std::string pattern, image, pose;
+  bool acquire = false;
+  CLI::App* dplate = detect->add_subcommand("plate", "Find the plate's discs (or chessboard corners) with lattice indices");
+  dplate->add_option("--pattern", pattern, "circles:COLSxROWS:PITCH[:DIAMETER] or chessboard:COLSxROWS:SQUARE (metres)")
+      ->required();
+  dplate->add_option("image", image, "8-bit image")->required()->check(CLI::ExistingFile);
+  dplate->add_option("--json", json_out, "write the detections as JSON (atomically)");
+  dplate->add_option("--scenario", scenario,
+                     "scenario YAML whose camera model lets the correction work in undistorted coordinates")
+      ->check(CLI::ExistingFile);
+  CLI::App* dcorners = detect->add_subcommand("corners", "Extract the fingertip corners near a predicted pose");
+  dcorners->add_option("--scenario", scenario, "scenario YAML (camera, gripper points, fingers)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  dcorners->add_option("--cam-from-gripper", pose, "ground-truth JSON of `selfview render`, or a 4x4 row-major JSON list")
+      ->required()
+      ->check(CLI::ExistingFile);
+  dcorners->add_option("image", image, "8-bit image")->required()->check(CLI::ExistingFile);
+  dcorners->add_option("--json", json_out, "write the corners as JSON (atomically)");
+  dcorners->add_flag("--acquire", acquire, "search the whole image (the pose gives only the edge directions)");
+
   CLI11_PARSE(app, argc, argv);
   try {
     if (eval->parsed()) return run_evaluate(scenario, mode, json_out, trials, seed, sigma, quiet);
     if (render->parsed()) return run_render(ra);
+    if (dplate->parsed()) return run_detect_plate(pattern, image, json_out, scenario);
+    if (dcorners->parsed()) return run_detect_corners(scenario, pose, image, json_out, acquire);
   } catch (const std::exception& e) {
     std::cerr << "selfview: error: " << e.what() << "\n";
     return 2;

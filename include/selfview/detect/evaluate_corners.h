@@ -1,0 +1,44 @@
+// Accuracy of the fingertip corner extractor on rendered images against the
+// renderer's ground truth, and how it degrades with blur, noise and
+// occlusion (image front-end issue). `selfview evaluate SCENARIO --mode corners`.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "selfview/scenario.h"
+
+namespace selfview::detect {
+
+struct CornerStats {
+  std::string label;
+  int frames = 0;
+  int truth_visible = 0;  ///< corners the truth says are visible
+  int found = 0;          ///< reported visible and visible in truth
+  int invented = 0;       ///< reported visible where the truth says hidden
+  double rms_px = 0.0, worst_px = 0.0;
+};
+
+struct CornerEvaluation {
+  std::vector<CornerStats> rows;
+};
+
+struct CornerEvaluationOptions {
+  int frames = 20;       ///< per row
+  std::uint64_t seed = 1;
+  bool degradation = true;  ///< also the blur / noise / occlusion rows
+};
+
+/// Rows: on-line and PCC frames (both disturbance cases alternating) with
+/// the true pose and with the stale undisturbed mount as prediction, and
+/// acquisition; then on-line frames under more blur, more noise and an
+/// object that hides a corner.
+CornerEvaluation evaluate_corners(const Scenario& s, const CornerEvaluationOptions& options = {});
+
+nlohmann::json to_json(const CornerEvaluation& e);
+std::string format_table(const CornerEvaluation& e);
+
+}  // namespace selfview::detect

@@ -1,0 +1,589 @@
+#include "selfview/detect/corners.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <optional>
+#include <random>
+#include <stdexcept>
+
+#include <opencv2/imgproc.hpp>
+
+#include "selfview/differential.h"
+
+namespace selfview::detect {
+
+std::vector<CornerModel> corner_models(const Scenario& s, const Eigen::Isometry3d& cam_from_gripper) {
+  const Fingers& f = s.fingers;
+  const double a = 0.5 * f.opening_m, b = a + f.thickness_m, h = 0.5 * f.depth_m;
+  const Eigen::Vector3d cam = cam_from_gripper.inverse().translation();
+  std::vector<CornerModel> out;
+  for (const GripperPoint& g : s.gripper_points) {
+    const Eigen::Vector3d& p = g.in_gripper;
+    const double ax = std::abs(p.x());
+    const bool on_inner = std::abs(ax - a) < 1e-9, on_outer = std::abs(ax - b) < 1e-9;
+    if ((!on_inner && !on_outer) || std::abs(std::abs(p.y()) - h) > 1e-9 || std::abs(p.z()) > 1e-9)
+      throw std::invalid_argument("corner model: gripper point '" + g.name + "' is not a fingertip corner");
+    // The corner's x face: outward normal away from the finger's other x face.
+    const double sx = p.x() > 0 ? 1.0 : -1.0;
+    const Eigen::Vector3d nx(on_inner ? -sx : sx, 0, 0), ny(0, p.y() > 0 ? 1 : -1, 0), nz(0, 0, 1);
+    auto faces_camera = [&](const Eigen::Vector3d& n) { return n.dot(cam - p) > 0.0; };
+    // The three box edges at the corner, pointing into the box, with their two faces.
+    struct Edge {
+      Eigen::Vector3d dir;
+      double len;
+      bool seen;
+      bool in_contact_plane;
+    };
+    const Edge edges[3] = {
+        {-nx, f.thickness_m, faces_camera(ny) || faces_camera(nz), true},
+        {-ny, f.depth_m, faces_camera(nx) || faces_camera(nz), true},
+        {-nz, f.length_m, faces_camera(nx) || faces_camera(ny), false},
+    };
+    std::vector<const Edge*> seen;
+    for (const Edge& e : edges)
+      if (e.seen) seen.push_back(&e);
+    if (seen.size() == 3) seen.erase(seen.begin() + 2);  // prefer the two on the contact plane
+    CornerModel m;
+    m.name = g.name;
+    m.in_gripper = p;
+    for (size_t k = 0; k < 2; ++k) {
+      if (k < seen.size()) {
+        m.edge_dir[k] = seen[k]->dir;
+        m.edge_len_m[k] = seen[k]->len;
+      } else {
+        m.edge_len_m[k] = 0.0;  // hidden: the corner cannot be extracted in this view
+      }
+    }
+    out.push_back(m);
+  }
+  return out;
+}
+
+namespace {
+
+/// Bilinear grey value, or nullopt outside the image.
+inline std::optional<float> sample(const cv::Mat& img, double u, double v) {
+  if (!(u >= 0.0 && v >= 0.0 && u <= img.cols - 1.001 && v <= img.rows - 1.001)) return std::nullopt;
+  const int x = int(u), y = int(v);
+  const float a = float(u - x), b = float(v - y);
+  const std::uint8_t* r0 = img.ptr<std::uint8_t>(y) + x;
+  const std::uint8_t* r1 = img.ptr<std::uint8_t>(y + 1) + x;
+  return (1 - b) * ((1 - a) * r0[0] + a * r0[1]) + b * ((1 - a) * r1[0] + a * r1[1]);
+}
+
+/// Undistorted pixel coordinates (straight lines stay straight) and back.
+inline Eigen::Vector2d to_ideal(const CameraModel& cam, const Eigen::Vector2d& px) {
+  const Eigen::Vector2d xu = undistort_normalised(cam.kdu, pixel_to_normalised(cam, px));
+  return {cam.cx + cam.fx * xu.x(), cam.cy + cam.fy * xu.y()};
+}
+inline std::optional<Eigen::Vector2d> from_ideal(const CameraModel& cam, const Eigen::Vector2d& q) {
+  const auto xd = distort_normalised(cam.kdu, {(q.x() - cam.cx) / cam.fx, (q.y() - cam.cy) / cam.fy});
+  if (!xd) return std::nullopt;
+  return normalised_to_pixel(cam, *xd);
+}
+
+struct EdgePoint {
+  double s;            // distance from the corner along the edge (px)
+  Eigen::Vector2d q;   // ideal (undistorted) pixel coordinates
+  double gradient;
+};
+
+struct Line {
+  Eigen::Vector2d point, dir;  // ideal pixel coordinates, unit direction
+  double residual = 0.0;
+  int inliers = 0;
+  double nearest_s = 0.0;      // the inlier nearest the corner
+  double gradient = 0.0;
+};
+
+/// Total least squares line through points, with two passes of robust
+/// (median-based) outlier rejection.
+std::optional<Line> fit_line(const std::vector<EdgePoint>& pts, int min_points) {
+  std::vector<char> use(pts.size(), 1);
+  Line line;
+  for (int pass = 0; pass < 3; ++pass) {
+    Eigen::Vector2d c = Eigen::Vector2d::Zero();
+    int n = 0;
+    for (size_t i = 0; i < pts.size(); ++i)
+      if (use[i]) c += pts[i].q, ++n;
+    if (n < min_points) return std::nullopt;
+    c /= n;
+    Eigen::Matrix2d S = Eigen::Matrix2d::Zero();
+    for (size_t i = 0; i < pts.size(); ++i)
+      if (use[i]) S += (pts[i].q - c) * (pts[i].q - c).transpose();
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(S);
+    line.point = c;
+    line.dir = es.eigenvectors().col(1);
+    const Eigen::Vector2d nrm(-line.dir.y(), line.dir.x());
+    std::vector<double> r(pts.size());
+    for (size_t i = 0; i < pts.size(); ++i) r[i] = std::abs(nrm.dot(pts[i].q - c));
+    if (pass == 2) break;
+    std::vector<double> used;
+    for (size_t i = 0; i < pts.size(); ++i)
+      if (use[i]) used.push_back(r[i]);
+    std::nth_element(used.begin(), used.begin() + long(used.size() / 2), used.end());
+    const double thr = std::max(0.15, 3.0 * 1.4826 * used[used.size() / 2]);
+    for (size_t i = 0; i < pts.size(); ++i) use[i] = r[i] <= thr;
+  }
+  const Eigen::Vector2d nrm(-line.dir.y(), line.dir.x());
+  double ss = 0.0, g = 0.0;
+  line.nearest_s = std::numeric_limits<double>::infinity();
+  for (size_t i = 0; i < pts.size(); ++i) {
+    if (!use[i]) continue;
+    const double d = nrm.dot(pts[i].q - line.point);
+    ss += d * d;
+    g += pts[i].gradient;
+    ++line.inliers;
+    line.nearest_s = std::min(line.nearest_s, pts[i].s);
+  }
+  if (line.inliers < min_points) return std::nullopt;
+  line.residual = std::sqrt(ss / line.inliers);
+  line.gradient = g / line.inliers;
+  return line;
+}
+
+/// Candidate edge points on scan lines across an edge leaving `centre` in
+/// direction d (image): on each line, every local maximum of the gradient
+/// magnitude above min_gradient within [lo(s), hi(s)] of the line's offset
+/// (pixels across the edge, positive along n = perp(d)), each located by the
+/// centroid of the gradient magnitude about it. `line` tags each point with
+/// its scan line.
+struct Peak {
+  int line;
+  EdgePoint p;
+  double t;  // offset across the edge on its scan line (px)
+};
+
+template <typename Window>
+std::vector<Peak> scan_edge(const cv::Mat& img, const CameraModel& cam, const Eigen::Vector2d& centre,
+                            const Eigen::Vector2d& d, double near, double far, const CornerOptions& o,
+                            double kStep, Window window, int* scanned) {
+  const Eigen::Vector2d n(-d.y(), d.x());
+  std::vector<Peak> peaks;
+  std::vector<float> prof, grad;
+  int line = 0;
+  for (double s = near; s <= far; s += o.step_px, ++line) {
+    ++*scanned;
+    double lo, hi;
+    window(s, &lo, &hi);
+    if (!(hi - lo >= 2.0)) continue;
+    const double a = lo - 2.5, b = hi + 2.5;  // room for the centroid window
+    const int ns = int((b - a) / kStep) + 1;
+    prof.resize(size_t(ns));
+    grad.assign(size_t(ns), 0.0f);
+    const Eigen::Vector2d base = centre + s * d;
+    bool inside = true;
+    for (int i = 0; i < ns && inside; ++i) {
+      const double t = a + i * kStep;
+      const auto v = sample(img, base.x() + t * n.x(), base.y() + t * n.y());
+      if (!v) inside = false;
+      else prof[size_t(i)] = *v;
+    }
+    if (!inside) continue;
+    std::vector<Peak> line_peaks;
+    for (int i = 1; i + 1 < ns; ++i)
+      grad[size_t(i)] = std::abs(prof[size_t(i + 1)] - prof[size_t(i - 1)]) / float(2.0 * kStep);
+    const int w = std::max(1, int(2.0 / kStep + 0.5));
+    for (int i = 2; i + 2 < ns; ++i) {
+      const double t = a + i * kStep;
+      const float g = grad[size_t(i)];
+      if (t < lo || t > hi || g < o.min_gradient || g < grad[size_t(i - 1)] || g <= grad[size_t(i + 1)]) continue;
+      // Centroid of the gradient magnitude over +-2 px about the peak, above
+      // the window's floor: unbiased for a symmetric blur.
+      const int i0 = std::max(1, i - w), i1 = std::min(ns - 2, i + w);
+      float floor_g = g;
+      for (int j = i0; j <= i1; ++j) floor_g = std::min(floor_g, grad[size_t(j)]);
+      double sw = 0.0, st = 0.0;
+      for (int j = i0; j <= i1; ++j) {
+        const double wgt = grad[size_t(j)] - floor_g;
+        sw += wgt;
+        st += wgt * (a + j * kStep);
+      }
+      if (sw > 0.0) line_peaks.push_back({line, {s, to_ideal(cam, base + (st / sw) * n), double(g)}, a + i * kStep});
+    }
+    // A peak with another strong one within 3 px cannot be located cleanly
+    // (a disc rim beside the finger's edge): leave this scan line's pair out.
+    for (size_t i = 0; i < line_peaks.size(); ++i) {
+      bool isolated = true;
+      for (size_t j = 0; j < line_peaks.size() && isolated; ++j)
+        isolated = j == i || std::abs(line_peaks[j].t - line_peaks[i].t) > 3.0 ||
+                   line_peaks[j].p.gradient < 0.3 * line_peaks[i].p.gradient;
+      if (isolated) peaks.push_back({line_peaks[i].line, line_peaks[i].p, line_peaks[i].t});
+    }
+  }
+  return peaks;
+}
+
+/// The straight edge among the peaks: RANSAC over pairs of peaks on
+/// different scan lines, hypotheses within max_turn of the predicted
+/// direction, at most one inlier per scan line; then the peak nearest the
+/// best line on each scan line, for the least-squares fit.
+std::vector<EdgePoint> straight_edge(const std::vector<Peak>& peaks, const Eigen::Vector2d& predicted_dir,
+                                     double tolerance_px, double max_turn_rad) {
+  std::vector<EdgePoint> out;
+  if (peaks.size() < 2) return out;
+  std::mt19937 rng(12345);  // fixed: extraction is deterministic
+  std::uniform_int_distribution<size_t> pick(0, peaks.size() - 1);
+  const double cos_max = std::cos(max_turn_rad);
+  int best_count = 0;
+  double best_spread = 0.0;
+  Eigen::Vector2d best_p = Eigen::Vector2d::Zero(), best_n = Eigen::Vector2d::Zero();
+  std::vector<double> line_best;
+  for (int it = 0; it < 80; ++it) {
+    const Peak& a = peaks[pick(rng)];
+    const Peak& b = peaks[pick(rng)];
+    if (a.line == b.line) continue;
+    const Eigen::Vector2d dq = b.p.q - a.p.q;
+    if (dq.norm() < 3.0 || std::abs(dq.normalized().dot(predicted_dir)) < cos_max) continue;
+    const Eigen::Vector2d nn(-dq.y() / dq.norm(), dq.x() / dq.norm());
+    // Count scan lines with a peak on the line.
+    int count = 0, last = -1;
+    double smin = 1e9, smax = -1e9;
+    for (const Peak& p : peaks) {
+      if (std::abs(nn.dot(p.p.q - a.p.q)) > tolerance_px || p.line == last) continue;
+      last = p.line;  // peaks are ordered by scan line
+      ++count;
+      smin = std::min(smin, p.p.s);
+      smax = std::max(smax, p.p.s);
+    }
+    if (count > best_count || (count == best_count && smax - smin > best_spread)) {
+      best_count = count;
+      best_spread = smax - smin;
+      best_p = a.p.q;
+      best_n = nn;
+    }
+  }
+  if (best_count < 2) return out;
+  // The peak nearest the line on each scan line.
+  for (size_t i = 0; i < peaks.size();) {
+    size_t j = i, arg = i;
+    double dmin = 1e9;
+    for (; j < peaks.size() && peaks[j].line == peaks[i].line; ++j) {
+      const double dist = std::abs(best_n.dot(peaks[j].p.q - best_p));
+      if (dist < dmin) dmin = dist, arg = j;
+    }
+    if (dmin <= tolerance_px) out.push_back(peaks[arg].p);
+    i = j;
+  }
+  return out;
+}
+
+struct Attempt {
+  bool ok = false;
+  std::string reason;
+  Eigen::Vector2d px = Eigen::Vector2d::Zero();
+  CornerQuality q;
+};
+
+/// One extraction of a corner near `centre` with predicted image edge
+/// directions `dir` (unit, pixels) and lengths `len_px`.
+Attempt attempt(const cv::Mat& img, const CameraModel& cam, const Eigen::Vector2d& centre,
+                const Eigen::Vector2d dir[2], const double len_px[2], double radius, const CornerOptions& o) {
+  Attempt at;
+  at.q.search_radius_px = radius;
+  const double cosang = std::clamp(dir[0].dot(dir[1]), -1.0, 1.0);
+  const double tanang = std::tan(std::acos(std::abs(cosang)));
+  const double half = radius + 3.0;  // first pass: scan half-width
+  Line lines[2];
+  for (int k = 0; k < 2; ++k) {
+    const Eigen::Vector2d d = dir[k], n(-d.y(), d.x());
+    const Eigen::Vector2d other = dir[1 - k];
+    // The other edge crosses this edge's scan lines on its side when the angle is acute.
+    const double other_side = other.dot(n) >= 0 ? 1.0 : -1.0;
+    const bool acute = other.dot(d) > 0.0;
+    const double far = std::min(o.far_px, len_px[k] - 2.0);
+    // At an acute corner the other edge runs close beside this one: scan only
+    // where it is at least 3.5 px away, outside the blur and centroid window.
+    const double near = acute ? std::max(o.near_px, 3.5 / std::max(tanang, 1e-3)) : o.near_px;
+    auto wide = [&](double s, double* lo, double* hi) {
+      const double limit = acute ? s * tanang - 2.5 : std::numeric_limits<double>::infinity();
+      *lo = other_side < 0 ? std::max(-half, -limit) : -half;
+      *hi = other_side > 0 ? std::min(half, limit) : half;
+    };
+    int scanned = 0;
+    std::vector<EdgePoint> pts =
+        straight_edge(scan_edge(img, cam, centre, d, near, far, o, 1.0, wide, &scanned), d, 0.6, 10.0 * M_PI / 180.0);
+    // Second pass: the strongest peak within +-1.5 px of the RANSAC line on
+    // each scan line, for the robust least-squares fit below.
+    if (const auto first = fit_line(pts, 2)) {
+      const Eigen::Vector2d nn(-first->dir.y(), first->dir.x());
+      const double sgn = nn.dot(n) >= 0 ? 1.0 : -1.0, cosn = std::max(0.2, std::abs(nn.dot(n)));
+      const Eigen::Vector2d m = to_ideal(cam, centre);
+      auto narrow = [&](double s, double* lo, double* hi) {
+        // Offset across the edge, at distance s along it, of the first line.
+        const double off = sgn * nn.dot(first->point - (m + s * d)) / cosn;
+        double wlo, whi;
+        wide(s, &wlo, &whi);
+        *lo = std::max(wlo, off - 1.5);
+        *hi = std::min(whi, off + 1.5);
+      };
+      scanned = 0;
+      const std::vector<Peak> close = scan_edge(img, cam, centre, d, near, far, o, 0.5, narrow, &scanned);
+      pts.clear();
+      for (size_t i = 0; i < close.size();) {
+        size_t j = i, arg = i;
+        for (; j < close.size() && close[j].line == close[i].line; ++j)
+          if (close[j].p.gradient > close[arg].p.gradient) arg = j;
+        pts.push_back(close[arg].p);
+        i = j;
+      }
+    }
+    at.q.scanned[k] = scanned;
+    int in_image = 0;  // scan lines fully inside the image
+    for (double s = near; s <= far; s += o.step_px) {
+      const Eigen::Vector2d b = centre + s * d;
+      in_image += cam.in_image(b + (half + 3.0) * n) && cam.in_image(b - (half + 3.0) * n);
+    }
+    const auto line = fit_line(pts, o.min_edge_points);
+    if (!line) {
+      at.reason = "edge " + std::to_string(k) + ": too few edge points";
+      return at;
+    }
+    lines[k] = *line;
+    at.q.residual_px[k] = line->residual;
+    at.q.inliers[k] = line->inliers;
+    if (line->residual > o.max_residual_px) {
+      at.reason = "edge " + std::to_string(k) + ": not straight (residual " + std::to_string(line->residual) + " px)";
+      return at;
+    }
+    if (line->nearest_s > near + o.support_px - o.near_px) {
+      at.reason = "edge " + std::to_string(k) + ": does not reach the corner";
+      return at;
+    }
+    if (line->inliers < o.min_coverage * in_image) {
+      at.reason = "edge " + std::to_string(k) + ": broken (" + std::to_string(line->inliers) + " of " +
+                  std::to_string(in_image) + " scan lines)";
+      return at;
+    }
+    if (std::abs(line->dir.dot(d)) < std::cos(o.max_turn_deg * M_PI / 180.0)) {
+      at.reason = "edge " + std::to_string(k) + ": not in the predicted direction";
+      return at;
+    }
+  }
+  at.q.angle_deg = std::acos(std::min(1.0, std::abs(lines[0].dir.dot(lines[1].dir)))) * 180.0 / M_PI;
+  at.q.gradient = 0.5 * (lines[0].gradient + lines[1].gradient);
+  if (at.q.angle_deg < o.min_angle_deg) {
+    at.reason = "edges too close to parallel";
+    return at;
+  }
+  // Intersection in ideal coordinates: p0 + a d0 = p1 + b d1.
+  Eigen::Matrix2d A;
+  A << lines[0].dir, -lines[1].dir;
+  const Eigen::Vector2d ab = A.partialPivLu().solve(lines[1].point - lines[0].point);
+  const auto px = from_ideal(cam, lines[0].point + ab(0) * lines[0].dir);
+  if (!px || !cam.in_image(*px)) {
+    at.reason = "intersection outside the image";
+    return at;
+  }
+  at.q.offset_px = (*px - centre).norm();
+  if (at.q.offset_px > radius + 2.0) {
+    at.reason = "intersection outside the search region";
+    return at;
+  }
+  at.ok = true;
+  at.px = *px;
+  return at;
+}
+
+void check_image(const cv::Mat& gray) {
+  if (gray.empty()) throw std::invalid_argument("corners: empty image");
+  if (gray.type() != CV_8UC1) throw std::invalid_argument("corners: expected an 8-bit grey image");
+}
+
+/// Predicted image directions and lengths of a model's edges.
+bool predict(const CameraModel& cam, const CornerModel& m, const Eigen::Isometry3d& T, Eigen::Vector2d* c,
+             Eigen::Vector2d dir[2], double len_px[2]) {
+  const auto p = project(cam, T * m.in_gripper);
+  if (!p) return false;
+  *c = *p;
+  for (int k = 0; k < 2; ++k) {
+    if (!(m.edge_len_m[k] > 0.0)) return false;
+    const double step = std::min(m.edge_len_m[k], 0.005);
+    const auto q = project(cam, T * (m.in_gripper + step * m.edge_dir[k]));
+    if (!q) return false;
+    const Eigen::Vector2d d = *q - *p;
+    if (d.norm() < 1e-6) return false;
+    dir[k] = d.normalized();
+    len_px[k] = d.norm() * m.edge_len_m[k] / step;
+  }
+  return true;
+}
+
+std::vector<Eigen::Vector2d> candidates(const cv::Mat& img, const Eigen::Vector2d& around, double radius,
+                                        int max_count) {
+  const int x0 = std::max(0, int(around.x() - radius)), y0 = std::max(0, int(around.y() - radius));
+  const int x1 = std::min(img.cols, int(around.x() + radius) + 1), y1 = std::min(img.rows, int(around.y() + radius) + 1);
+  std::vector<Eigen::Vector2d> out;
+  if (x1 - x0 < 8 || y1 - y0 < 8) return out;
+  std::vector<cv::Point2f> pts;
+  cv::goodFeaturesToTrack(img(cv::Rect(x0, y0, x1 - x0, y1 - y0)), pts, max_count, 0.02, 4.0, cv::noArray(), 5);
+  for (const auto& p : pts) out.emplace_back(p.x + x0, p.y + y0);
+  std::sort(out.begin(), out.end(), [&](const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
+    return (a - around).squaredNorm() < (b - around).squaredNorm();
+  });
+  return out;
+}
+
+CornerObservation observe(const cv::Mat& img, const CameraModel& cam, const CornerModel& m,
+                          const Eigen::Isometry3d& T, const CornerOptions& o) {
+  CornerObservation obs;
+  obs.name = m.name;
+  Eigen::Vector2d c, dir[2];
+  double len[2];
+  if (!predict(cam, m, T, &c, dir, len)) {
+    obs.reason = "not observable from the predicted pose (edges hidden or behind the camera)";
+    return obs;
+  }
+  Attempt best = attempt(img, cam, c, dir, len, o.search_radius_px, o);
+  for (size_t w = 0; !best.ok && w < o.widen_px.size(); ++w) {
+    for (const Eigen::Vector2d& cand : candidates(img, c, o.widen_px[w], 16)) {
+      const Attempt a = attempt(img, cam, cand, dir, len, o.search_radius_px, o);
+      if (a.ok && (!best.ok || a.q.residual_px[0] + a.q.residual_px[1] < best.q.residual_px[0] + best.q.residual_px[1]))
+        best = a;
+    }
+    if (best.ok) best.q.search_radius_px = o.widen_px[w];
+  }
+  obs.quality = best.q;
+  if (!best.ok) {
+    obs.reason = best.reason;
+    return obs;
+  }
+  obs.visible = true;
+  obs.px = best.px;
+  obs.quality.offset_px = (best.px - c).norm();
+  return obs;
+}
+
+/// Rejects, one at a time, the corner a single pose explains worst while it
+/// is off by more than max_px, as long as at least 5 remain to judge by.
+void gate_by_pose(const CameraModel& cam, const std::vector<CornerModel>& models, const Eigen::Isometry3d& predicted,
+                  double max_px, std::vector<CornerObservation>* obs) {
+  for (;;) {
+    std::vector<Eigen::Vector3d> ref;
+    std::vector<Eigen::Vector2d> px;
+    std::vector<size_t> idx;
+    for (size_t i = 0; i < obs->size(); ++i) {
+      if (!(*obs)[i].visible) continue;
+      ref.push_back(predicted * models[i].in_gripper);
+      px.push_back((*obs)[i].px);
+      idx.push_back(i);
+    }
+    if (ref.size() < 5) return;
+    const MotionEstimate e = refine_motion(cam, ref, px);
+    if (!e.ok()) return;
+    size_t worst = 0;
+    double worst_err = -1.0;
+    for (size_t k = 0; k < ref.size(); ++k) {
+      const auto p = project(cam, e.cam_new_from_cam * ref[k]);
+      const double err = p ? (*p - px[k]).norm() : std::numeric_limits<double>::infinity();
+      if (err > worst_err) worst_err = err, worst = k;
+    }
+    if (worst_err <= max_px) return;
+    CornerObservation& bad = (*obs)[idx[worst]];
+    bad.visible = false;
+    bad.reason = "inconsistent with the other corners (" + std::to_string(worst_err) + " px from their pose)";
+  }
+}
+
+}  // namespace
+
+std::vector<CornerObservation> extract_corners(const cv::Mat& gray, const CameraModel& cam,
+                                               const std::vector<CornerModel>& models,
+                                               const Eigen::Isometry3d& cam_from_gripper,
+                                               const CornerOptions& options) {
+  check_image(gray);
+  std::vector<CornerObservation> out;
+  out.reserve(models.size());
+  for (const CornerModel& m : models) out.push_back(observe(gray, cam, m, cam_from_gripper, options));
+  if (options.max_pose_residual_px > 0.0) gate_by_pose(cam, models, cam_from_gripper, options.max_pose_residual_px, &out);
+  return out;
+}
+
+std::vector<CornerObservation> acquire_corners(const cv::Mat& gray, const CameraModel& cam,
+                                               const std::vector<CornerModel>& models,
+                                               const Eigen::Isometry3d& nominal, const CornerOptions& options) {
+  check_image(gray);
+  // Corner candidates all over the image; a low quality level, since the
+  // crisp corners of an object can dwarf the fingertips' response.
+  std::vector<cv::Point2f> raw;
+  cv::goodFeaturesToTrack(gray, raw, 600, 0.002, 4.0, cv::noArray(), 5);
+  // Each model corner: its best few candidates whose edges fit in the nominal directions.
+  struct Pick {
+    Eigen::Vector2d px;
+    double score;
+  };
+  std::vector<std::vector<Pick>> picks(models.size());
+  for (size_t mi = 0; mi < models.size(); ++mi) {
+    Eigen::Vector2d c, dir[2];
+    double len[2];
+    if (!predict(cam, models[mi], nominal, &c, dir, len)) continue;
+    for (const cv::Point2f& p : raw) {
+      const Attempt a = attempt(gray, cam, Eigen::Vector2d(p.x, p.y), dir, len, 3.0, options);
+      if (a.ok)
+        picks[mi].push_back({a.px, (a.q.residual_px[0] + a.q.residual_px[1]) /
+                                       std::sqrt(double(a.q.inliers[0] + a.q.inliers[1]))});
+    }
+    std::sort(picks[mi].begin(), picks[mi].end(), [](const Pick& x, const Pick& y) { return x.score < y.score; });
+    // Candidates a few pixels apart that converged on the same corner count once.
+    std::vector<Pick> distinct;
+    for (const Pick& pk : picks[mi]) {
+      bool dup = false;
+      for (const Pick& q : distinct) dup |= (q.px - pk.px).norm() < 1.0;
+      if (!dup && distinct.size() < 3) distinct.push_back(pk);
+    }
+    picks[mi] = distinct;
+  }
+  // The combination (one pick or none per corner, at least 4) that one camera
+  // pose explains best, within 1 px.
+  std::vector<size_t> have;
+  for (size_t mi = 0; mi < models.size(); ++mi)
+    if (!picks[mi].empty()) have.push_back(mi);
+  std::optional<Eigen::Isometry3d> pose;
+  double best_rms = 1.0;
+  size_t best_n = 0;
+  if (have.size() >= 4) {
+    std::vector<size_t> choice(have.size(), 0);  // 0 = unused, k = pick k-1
+    for (;;) {
+      std::vector<Eigen::Vector3d> ref;
+      std::vector<Eigen::Vector2d> obs;
+      for (size_t i = 0; i < have.size(); ++i) {
+        if (choice[i] == 0) continue;
+        ref.push_back(nominal * models[have[i]].in_gripper);
+        obs.push_back(picks[have[i]][choice[i] - 1].px);
+      }
+      if (ref.size() >= 4 && ref.size() >= best_n) {
+        const MotionEstimate e = refine_motion(cam, ref, obs);
+        if (e.ok() && (ref.size() > best_n || e.residual_rms_px < best_rms) && e.residual_rms_px < 1.0) {
+          double worst = 0.0;
+          for (size_t i = 0; i < ref.size(); ++i) {
+            const auto px = project(cam, e.cam_new_from_cam * ref[i]);
+            worst = std::max(worst, px ? (*px - obs[i]).norm() : 1e9);
+          }
+          if (worst <= 1.0) {
+            best_n = ref.size();
+            best_rms = e.residual_rms_px;
+            pose = e.cam_new_from_cam * nominal;
+          }
+        }
+      }
+      size_t i = 0;  // next combination
+      while (i < have.size() && ++choice[i] > picks[have[i]].size()) choice[i++] = 0;
+      if (i == have.size()) break;
+    }
+  }
+  if (!pose) {
+    std::vector<CornerObservation> none;
+    for (const CornerModel& m : models) {
+      CornerObservation o;
+      o.name = m.name;
+      o.reason = "acquisition: no consistent set of at least 4 fingertip corners";
+      none.push_back(o);
+    }
+    return none;
+  }
+  // With the pose found, extract every corner as in tracking.
+  return extract_corners(gray, cam, models, *pose, options);
+}
+
+}  // namespace selfview::detect

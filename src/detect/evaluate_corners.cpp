@@ -1,0 +1,108 @@
+#include "selfview/detect/evaluate_corners.h"
+
+#include <cmath>
+#include <cstdio>
+#include <random>
+#include <sstream>
+
+#include "selfview/detect/corners.h"
+#include "selfview/sim/self_viewing.h"
+
+namespace selfview::detect {
+
+namespace {
+
+enum class Prediction { kTrue, kStale, kAcquire };
+
+CornerStats run(const Scenario& s, const std::string& label, bool online, Prediction pred, int frames,
+                std::uint64_t seed) {
+  const sim::SelfViewSimulator sim(s);
+  std::mt19937_64 rng(seed);
+  CornerStats st;
+  st.label = label;
+  double sq = 0.0;
+  const Eigen::Isometry3d nominal = s.mount.cam_from_gripper();
+  for (int i = 0; i < frames; ++i) {
+    const auto d = sim.draw_disturbance(size_t(i) % s.cases.size(), rng);
+    const sim::Shot shot = online ? sim.online_shot(rng(), d) : sim.random_pcc_shot(rng, d);
+    const sim::Frame f = sim.render(shot);
+    const Eigen::Isometry3d p = pred == Prediction::kTrue ? shot.cam_from_gripper : nominal;
+    const auto models = corner_models(s, p);
+    const auto obs = pred == Prediction::kAcquire ? acquire_corners(f.image, s.camera, models, p)
+                                                  : extract_corners(f.image, s.camera, models, p);
+    ++st.frames;
+    for (size_t k = 0; k < obs.size(); ++k) {
+      const sim::CornerTruth& t = f.truth.corners[k];
+      st.truth_visible += t.visible;
+      if (!obs[k].visible) continue;
+      if (!t.visible) {
+        ++st.invented;
+        continue;
+      }
+      const double e = (obs[k].px - t.px).norm();
+      sq += e * e;
+      st.worst_px = std::max(st.worst_px, e);
+      ++st.found;
+    }
+  }
+  st.rms_px = st.found ? std::sqrt(sq / st.found) : 0.0;
+  return st;
+}
+
+}  // namespace
+
+CornerEvaluation evaluate_corners(const Scenario& s, const CornerEvaluationOptions& o) {
+  CornerEvaluation ev;
+  const int n = o.frames;
+  ev.rows.push_back(run(s, "on-line, true pose", true, Prediction::kTrue, n, o.seed));
+  ev.rows.push_back(run(s, "on-line, stale (jump)", true, Prediction::kStale, n, o.seed));
+  ev.rows.push_back(run(s, "on-line, acquisition", true, Prediction::kAcquire, n, o.seed));
+  ev.rows.push_back(run(s, "PCC, true pose", false, Prediction::kTrue, n, o.seed + 1));
+  ev.rows.push_back(run(s, "PCC, acquisition", false, Prediction::kAcquire, n, o.seed + 1));
+  if (!o.degradation) return ev;
+  for (double sigma : {0.5, 1.0, 1.5}) {
+    Scenario v = s;
+    v.imaging.psf_sigma_px = sigma;
+    char label[64];
+    std::snprintf(label, sizeof label, "on-line, PSF %.1f px", sigma);
+    ev.rows.push_back(run(v, label, true, Prediction::kTrue, n, o.seed + 2));
+  }
+  for (double read : {4.0, 8.0}) {
+    Scenario v = s;
+    v.imaging.read_noise_grey = read;
+    char label[64];
+    std::snprintf(label, sizeof label, "on-line, read noise %.0f", read);
+    ev.rows.push_back(run(v, label, true, Prediction::kTrue, n, o.seed + 3));
+  }
+  {
+    Scenario v = s;  // a block standing in front of the inner right back corner
+    v.scene.object_size_m << 0.01, 0.01, 0.03;
+    v.scene.object_centre_in_gripper_m << 0.018, 0.004, -0.016;
+    ev.rows.push_back(run(v, "on-line, a corner occluded", true, Prediction::kTrue, n, o.seed + 4));
+  }
+  return ev;
+}
+
+nlohmann::json to_json(const CornerEvaluation& e) {
+  nlohmann::json j = nlohmann::json::array();
+  for (const auto& r : e.rows)
+    j.push_back({{"label", r.label}, {"frames", r.frames}, {"truth_visible", r.truth_visible}, {"found", r.found},
+                 {"invented", r.invented}, {"rms_px", r.rms_px}, {"worst_px", r.worst_px}});
+  return {{"corners", j}};
+}
+
+std::string format_table(const CornerEvaluation& e) {
+  std::ostringstream o;
+  char line[200];
+  std::snprintf(line, sizeof line, "%-28s %6s %8s %6s %8s %8s %8s\n", "fingertip corners", "frames", "visible",
+                "found", "invented", "rms px", "worst px");
+  o << line;
+  for (const auto& r : e.rows) {
+    std::snprintf(line, sizeof line, "%-28s %6d %8d %6d %8d %8.3f %8.3f\n", r.label.c_str(), r.frames,
+                  r.truth_visible, r.found, r.invented, r.rms_px, r.worst_px);
+    o << line;
+  }
+  return o.str();
+}
+
+}  // namespace selfview::detect

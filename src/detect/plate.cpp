@@ -1,0 +1,840 @@
+// Calibration plate detection (see plate.h).
+//
+// Circles, in four stages:
+//  1. candidates: dark connected components of an Otsu-thresholded, lightly
+//     smoothed image, kept when clear of the image border and elliptical
+//     (their pixels agree with the ellipse of their second moments);
+//  2. lattice: grown from a seed with two opposite pairs of neighbours, one
+//     step at a time along the two lattice directions, then checked and
+//     completed with a homography from the plate; of the lattices from a few
+//     seeds the one with most members and fewest holes wins;
+//  3. sub-pixel centres: coverage-weighted centroids, with a linear board
+//     level fitted on a ring around each disc and a robust disc level;
+//  4. perspective bias: a centroid is the centre of the imaged disc (an
+//     ellipse, further bent by the lens), not the projected disc centre; the
+//     offset predicted from the fitted homography is subtracted.
+// The homography maps plate metres to undistorted normalised coordinates
+// when the camera is known, else to pixels.
+#include "selfview/detect/plate.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <limits>
+#include <map>
+#include <sstream>
+#include <stdexcept>
+
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+#include <Eigen/LU>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgproc.hpp>
+
+namespace selfview::detect {
+
+// --- pattern spec --------------------------------------------------------------
+
+namespace {
+
+std::vector<std::string> split(const std::string& s, char sep) {
+  std::vector<std::string> parts;
+  std::string part;
+  std::istringstream in(s);
+  while (std::getline(in, part, sep)) parts.push_back(part);
+  if (!s.empty() && s.back() == sep) parts.emplace_back();
+  return parts;
+}
+
+/// A whole-string decimal integer; nothing else accepted.
+bool parse_int(const std::string& s, int* out) {
+  if (s.empty() || s.size() > 6 ||
+      !std::all_of(s.begin(), s.end(), [](char c) { return c >= '0' && c <= '9'; }))
+    return false;
+  *out = std::stoi(s);
+  return true;
+}
+
+/// A whole-string finite floating-point number.
+bool parse_double(const std::string& s, double* out) {
+  if (s.empty() || std::isspace(static_cast<unsigned char>(s.front()))) return false;
+  try {
+    size_t used = 0;
+    *out = std::stod(s, &used);
+    return used == s.size() && std::isfinite(*out);
+  } catch (const std::exception&) {
+    return false;
+  }
+}
+
+/// Throws std::invalid_argument when the pattern is not one parse() accepts.
+void validate(const PlatePattern& p) {
+  auto bad = [](const std::string& what) { throw std::invalid_argument("plate pattern: " + what); };
+  const bool board = p.kind == PlatePattern::Kind::kChessboard;
+  const int min_size = board ? 3 : 2;  // findChessboardCorners needs more than 2 corners a side
+  if (p.cols < min_size || p.rows < min_size)
+    bad("size " + std::to_string(p.cols) + "x" + std::to_string(p.rows) + " must be at least " +
+        std::to_string(min_size) + " each way");
+  if (!(std::isfinite(p.pitch_m) && p.pitch_m > 0.0))
+    bad(std::string(board ? "square" : "pitch") + " must be positive, got " + std::to_string(p.pitch_m));
+  if (!(std::isfinite(p.disc_diameter_m) && p.disc_diameter_m >= 0.0 && p.disc_diameter_m < p.pitch_m))
+    bad("disc diameter must be in [0, pitch), got " + std::to_string(p.disc_diameter_m));
+  if (board && p.disc_diameter_m != 0.0) bad("a chessboard has no disc diameter");
+}
+
+}  // namespace
+
+PlatePattern PlatePattern::parse(const std::string& spec) {
+  auto bad = [&](const std::string& what) {
+    throw std::invalid_argument("plate pattern \"" + spec + "\": " + what);
+  };
+  const std::vector<std::string> parts = split(spec, ':');
+  PlatePattern p;
+  if (parts.empty() || (parts[0] != "circles" && parts[0] != "chessboard"))
+    bad("kind \"" + (parts.empty() ? std::string() : parts[0]) + "\" is not circles or chessboard");
+  p.kind = parts[0] == "circles" ? Kind::kCircles : Kind::kChessboard;
+  const size_t max_parts = p.kind == Kind::kCircles ? 4 : 3;
+  if (parts.size() < 3 || parts.size() > max_parts)
+    bad(p.kind == Kind::kCircles ? "expected circles:COLSxROWS:PITCH[:DIAMETER]"
+                                 : "expected chessboard:COLSxROWS:SQUARE");
+  const std::vector<std::string> size = split(parts[1], 'x');
+  if (size.size() != 2 || !parse_int(size[0], &p.cols) || !parse_int(size[1], &p.rows))
+    bad("size \"" + parts[1] + "\" is not COLSxROWS");
+  if (!parse_double(parts[2], &p.pitch_m) || p.pitch_m <= 0.0)
+    bad(std::string(p.kind == Kind::kCircles ? "pitch" : "square") + " \"" + parts[2] +
+        "\" is not a positive length in metres");
+  if (parts.size() == 4 && (!parse_double(parts[3], &p.disc_diameter_m) || p.disc_diameter_m <= 0.0 ||
+                            p.disc_diameter_m >= p.pitch_m))
+    bad("diameter \"" + parts[3] + "\" is not a length in metres between 0 and the pitch");
+  try {
+    validate(p);
+  } catch (const std::invalid_argument& e) {
+    bad(e.what());
+  }
+  return p;
+}
+
+namespace {
+
+// --- geometry helpers -----------------------------------------------------------
+
+using Index = std::array<int, 2>;  ///< lattice (i, j)
+
+double cross2(const Eigen::Vector2d& a, const Eigen::Vector2d& b) { return a.x() * b.y() - a.y() * b.x(); }
+
+/// The homography H applied to a point.
+Eigen::Vector2d apply(const Eigen::Matrix3d& H, const Eigen::Vector2d& x) {
+  const Eigen::Vector3d y = H * x.homogeneous();
+  return y.head<2>() / y.z();
+}
+
+/// Where the homography lives: plate metres -> undistorted normalised
+/// coordinates when the camera is known, else -> pixels.
+class FitSpace {
+ public:
+  explicit FitSpace(const CameraModel* camera) : cam_(camera) {}
+
+  Eigen::Vector2d from_pixel(const Eigen::Vector2d& px) const {
+    return cam_ ? undistort_normalised(cam_->kdu, pixel_to_normalised(*cam_, px)) : px;
+  }
+  std::optional<Eigen::Vector2d> to_pixel(const Eigen::Vector2d& x) const {
+    if (!cam_) return x;
+    const auto xd = distort_normalised(cam_->kdu, x);
+    if (!xd) return std::nullopt;
+    return normalised_to_pixel(*cam_, *xd);
+  }
+  /// Pixels per unit of the fit space (for tolerances).
+  double pixels_per_unit() const { return cam_ ? 0.5 * (cam_->fx + cam_->fy) : 1.0; }
+
+  /// Offset (centroid of the imaged disc - projected disc centre) in pixels of
+  /// the disc of radius `r` centred at plate point `X`, for the homography H.
+  /// In the fit space the disc's image is the ellipse of the conic
+  /// C = H^-T diag(1, 1, -r^2) H^-1 (H taken about X), centre -A^-1 b. With
+  /// lens distortion the imaged region is that ellipse bent by the distortion;
+  /// its area centroid is integrated over the ellipse (Gauss rule, exact to
+  /// far beyond the distortion's curvature over one disc).
+  std::optional<Eigen::Vector2d> centroid_offset(const Eigen::Matrix3d& H, const Eigen::Vector2d& X,
+                                                 double r) const {
+    Eigen::Matrix3d T = Eigen::Matrix3d::Identity();
+    T.topRightCorner<2, 1>() = X;
+    const Eigen::Matrix3d Hx = H * T;  // disc-centred plate coordinates -> fit space
+    const Eigen::Matrix3d Hinv = Hx.inverse();
+    const Eigen::Matrix3d C = Hinv.transpose() * Eigen::Vector3d(1.0, 1.0, -r * r).asDiagonal() * Hinv;
+    const Eigen::Matrix2d A = C.topLeftCorner<2, 2>();
+    const Eigen::Vector2d b = C.topRightCorner<2, 1>();
+    const Eigen::Vector2d e = -A.ldlt().solve(b);
+    const double k = -b.dot(e) - C(2, 2);                                // (x - e)^T A (x - e) = k on the rim
+    const Eigen::Matrix2d M = A / k;                                     // interior: (x - e)^T M (x - e) <= 1
+    if (!(M.determinant() > 0.0 && M(0, 0) > 0.0)) return std::nullopt;  // not an ellipse in front
+    const Eigen::Vector3d c0 = Hx.col(2);
+    const Eigen::Vector2d x0 = c0.head<2>() / c0.z();
+    if (!cam_) return Eigen::Vector2d(e - x0);
+    const Eigen::Vector2d f(cam_->fx, cam_->fy);
+    if (cam_->kdu == 0.0) return Eigen::Vector2d(f.cwiseProduct(e - x0));
+    const auto x0d = distort_normalised(cam_->kdu, x0);
+    if (!x0d) return std::nullopt;
+    // x = e + L u over the unit disc u; polar rule: 3 Gauss nodes in s = rho^2, 8 angles.
+    const Eigen::Matrix2d L = M.inverse().llt().matrixL();
+    const double gs[3] = {0.5 - 0.5 * std::sqrt(0.6), 0.5, 0.5 + 0.5 * std::sqrt(0.6)};
+    const double gw[3] = {5.0 / 18.0, 8.0 / 18.0, 5.0 / 18.0};
+    Eigen::Vector2d sum = Eigen::Vector2d::Zero();
+    double wsum = 0.0;
+    for (int a = 0; a < 3; ++a)
+      for (int t = 0; t < 8; ++t) {
+        const double rho = std::sqrt(gs[a]), th = M_PI * (t + 0.5) / 4.0;
+        const auto xd =
+            distort_normalised(cam_->kdu, e + L * Eigen::Vector2d(rho * std::cos(th), rho * std::sin(th)));
+        if (!xd) return std::nullopt;
+        // Area element of the distorted image: 1 / det(d x_u / d x_d).
+        const double r2 = xd->squaredNorm();
+        const Eigen::Matrix2d dg =
+            (1.0 + cam_->kdu * r2) * Eigen::Matrix2d::Identity() + 2.0 * cam_->kdu * (*xd) * xd->transpose();
+        const double w = gw[a] / dg.determinant();
+        sum += w * *xd;
+        wsum += w;
+      }
+    return Eigen::Vector2d(f.cwiseProduct(sum / wsum - *x0d));
+  }
+
+ private:
+  const CameraModel* cam_;
+};
+
+/// Plate -> image homography by least squares (LM-refined); with `threshold`
+/// > 0 robustly (RANSAC at that reprojection error, then refined on the
+/// inliers), `inlier` then flags the points within `threshold` of it.
+/// nullopt when degenerate.
+std::optional<Eigen::Matrix3d> fit_homography(const std::vector<Eigen::Vector2d>& plate,
+                                              const std::vector<Eigen::Vector2d>& image,
+                                              double threshold = 0.0, std::vector<bool>* inlier = nullptr) {
+  if (plate.size() < 4) return std::nullopt;
+  std::vector<cv::Point2d> src, dst;
+  for (size_t k = 0; k < plate.size(); ++k) {
+    src.emplace_back(plate[k].x(), plate[k].y());
+    dst.emplace_back(image[k].x(), image[k].y());
+  }
+  const cv::Mat Hcv = threshold > 0.0
+                          ? cv::findHomography(src, dst, cv::RANSAC, threshold, cv::noArray(), 2000, 0.999)
+                          : cv::findHomography(src, dst, 0);
+  if (Hcv.empty()) return std::nullopt;
+  Eigen::Matrix3d H;
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) H(r, c) = Hcv.at<double>(r, c);
+  if (inlier) {
+    inlier->resize(plate.size());
+    for (size_t k = 0; k < plate.size(); ++k)
+      (*inlier)[k] = (apply(H, plate[k]) - image[k]).norm() <= threshold;
+  }
+  return H;
+}
+
+// --- stage 1: disc candidates ---------------------------------------------------------
+
+struct Blob {
+  Eigen::Vector2d centre = Eigen::Vector2d::Zero();
+  Eigen::Matrix2d cov = Eigen::Matrix2d::Zero();  ///< second central moments of its pixels
+  double area = 0.0;                              ///< pixels
+  double semi_major = 0.0;                        ///< of its moment ellipse, pixels
+};
+
+/// Dark, elliptical connected components clear of the image border.
+std::vector<Blob> find_dark_blobs(const cv::Mat& gray, int min_area, int max_area) {
+  cv::Mat smooth, dark, labels, stats, centroids;
+  cv::GaussianBlur(gray, smooth, cv::Size(5, 5), 1.0);
+  cv::threshold(smooth, dark, 0, 255, cv::THRESH_BINARY_INV | cv::THRESH_OTSU);
+  const int n = cv::connectedComponentsWithStats(dark, labels, stats, centroids, 8, CV_32S);
+  // Second moments of every component, in one pass over the labels.
+  std::vector<Eigen::Vector3d> m2(static_cast<size_t>(n), Eigen::Vector3d::Zero());
+  for (int v = 0; v < labels.rows; ++v) {
+    const int* l = labels.ptr<int>(v);
+    for (int u = 0; u < labels.cols; ++u) {
+      if (l[u] == 0) continue;
+      const double du = u - centroids.at<double>(l[u], 0), dv = v - centroids.at<double>(l[u], 1);
+      m2[size_t(l[u])] += Eigen::Vector3d(du * du, du * dv, dv * dv);
+    }
+  }
+  std::vector<Blob> blobs;
+  for (int k = 1; k < n; ++k) {
+    const int x = stats.at<int>(k, cv::CC_STAT_LEFT), y = stats.at<int>(k, cv::CC_STAT_TOP);
+    const int w = stats.at<int>(k, cv::CC_STAT_WIDTH), h = stats.at<int>(k, cv::CC_STAT_HEIGHT);
+    const int area = stats.at<int>(k, cv::CC_STAT_AREA);
+    if (area < min_area || area > max_area) continue;
+    if (x <= 1 || y <= 1 || x + w >= gray.cols - 1 || y + h >= gray.rows - 1) continue;  // cut by the border
+    Blob b;
+    b.area = area;
+    b.centre = {centroids.at<double>(k, 0), centroids.at<double>(k, 1)};
+    const Eigen::Vector3d& m = m2[size_t(k)];
+    b.cov << m(0), m(1), m(1), m(2);
+    b.cov /= area;
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(b.cov);
+    const double l0 = es.eigenvalues()(0), l1 = es.eigenvalues()(1);
+    if (!(l0 > 0.0) || l1 > 16.0 * l0) continue;  // a line, or longer than 4:1
+    b.semi_major = 2.0 * std::sqrt(l1);
+    // A filled ellipse of these moments has semi-axes 2 sqrt(lambda): compare
+    // it pixel by pixel with the component (intersection over union).
+    const Eigen::Matrix2d inv = b.cov.inverse();
+    int inside = 0, both = 0;
+    for (int v = y; v < y + h; ++v)
+      for (int u = x; u < x + w; ++u) {
+        const Eigen::Vector2d d(u - b.centre.x(), v - b.centre.y());
+        const bool in_ellipse = d.dot(inv * d) <= 4.0;
+        inside += in_ellipse;
+        both += in_ellipse && labels.at<int>(v, u) == k;
+      }
+    const double iou = double(both) / double(area + inside - both);
+    const double radius = std::sqrt(area / M_PI);
+    if (iou < 0.92 - 1.0 / radius) continue;  // rim pixels disagree by about 0.6 / radius
+    blobs.push_back(b);
+  }
+  return blobs;
+}
+
+// --- stage 2: the lattice --------------------------------------------------------------
+
+bool compatible_area(double a, double b) { return a < 2.0 * b && b < 2.0 * a; }
+
+/// The free blob nearest to `at` within `radius` whose area is compatible with `area`, or -1.
+int nearest_free(const std::vector<Blob>& blobs, const std::vector<char>& taken, const Eigen::Vector2d& at,
+                 double radius, double area) {
+  int best = -1;
+  double best_d = radius;
+  for (size_t k = 0; k < blobs.size(); ++k) {
+    if (taken[k] || !compatible_area(blobs[k].area, area)) continue;
+    const double d = (blobs[k].centre - at).norm();
+    if (d < best_d) best_d = d, best = int(k);
+  }
+  return best;
+}
+
+/// The two lattice steps at blob `k`: the two shortest opposite pairs, in
+/// distinct directions, among its 8 nearest compatible neighbours (an
+/// 8-neighbourhood of the lattice, or fewer where blobs are missing; a
+/// foreign blob nearby does not spoil it).
+std::optional<std::array<Eigen::Vector2d, 2>> seed_steps(const std::vector<Blob>& blobs, size_t k) {
+  std::vector<Eigen::Vector2d> near;
+  for (size_t m = 0; m < blobs.size(); ++m)
+    if (m != k && compatible_area(blobs[m].area, blobs[k].area))
+      near.push_back(blobs[m].centre - blobs[k].centre);
+  const size_t n = std::min<size_t>(8, near.size());
+  std::partial_sort(
+      near.begin(), near.begin() + long(n), near.end(),
+      [](const Eigen::Vector2d& a, const Eigen::Vector2d& b) { return a.squaredNorm() < b.squaredNorm(); });
+  std::vector<Eigen::Vector2d> steps;  // half the difference of each opposite pair
+  for (size_t a = 0; a < n; ++a)
+    for (size_t b = a + 1; b < n; ++b)
+      if ((near[a] + near[b]).norm() < 0.25 * std::max(near[a].norm(), near[b].norm()))
+        steps.push_back(0.5 * (near[a] - near[b]));
+  std::sort(steps.begin(), steps.end(), [](const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
+    return a.squaredNorm() < b.squaredNorm();
+  });
+  for (size_t b = 1; b < steps.size(); ++b)
+    if (std::abs(cross2(steps[0], steps[b])) > 0.5 * steps[0].norm() * steps[b].norm())  // over 30 deg apart
+      return std::array<Eigen::Vector2d, 2>{steps[0], steps[b]};
+  return std::nullopt;
+}
+
+/// Grows a lattice from `seed` step by step: the next disc along a lattice
+/// direction is predicted by extending the last measured step there (so the
+/// steps follow the perspective), and taken if a compatible blob is within
+/// 30 % of a step.
+std::map<Index, int> grow_lattice(const std::vector<Blob>& blobs, size_t seed,
+                                  const std::array<Eigen::Vector2d, 2>& steps) {
+  std::map<Index, int> lattice;
+  std::map<Index, std::array<Eigen::Vector2d, 2>> step;
+  std::vector<char> taken(blobs.size(), 0);
+  std::vector<Index> queue{{0, 0}};
+  lattice[{0, 0}] = int(seed);
+  step[{0, 0}] = steps;
+  taken[seed] = 1;
+  for (size_t q = 0; q < queue.size(); ++q) {
+    const Index at = queue[q];
+    const Blob& here = blobs[size_t(lattice[at])];
+    for (int axis = 0; axis < 2; ++axis)
+      for (int sign : {-1, 1}) {
+        Index next = at;
+        next[size_t(axis)] += sign;
+        if (lattice.count(next)) continue;
+        const Eigen::Vector2d s = double(sign) * step[at][size_t(axis)];
+        const int k = nearest_free(blobs, taken, here.centre + s, 0.3 * s.norm(), here.area);
+        if (k < 0) continue;
+        lattice[next] = k;
+        taken[size_t(k)] = 1;
+        std::array<Eigen::Vector2d, 2> st = step[at];
+        st[size_t(axis)] = double(sign) * (blobs[size_t(k)].centre - here.centre);
+        step[next] = st;
+        queue.push_back(next);
+      }
+  }
+  return lattice;
+}
+
+struct Span {
+  Index lo{0, 0}, hi{-1, -1};
+  void add(const Index& x) {
+    for (size_t a = 0; a < 2; ++a) {
+      if (hi[a] < lo[a]) lo[a] = hi[a] = x[a];
+      lo[a] = std::min(lo[a], x[a]);
+      hi[a] = std::max(hi[a], x[a]);
+    }
+  }
+  int size(size_t a) const { return hi[a] - lo[a] + 1; }
+  /// Fits on a cols x rows plate in either orientation.
+  bool fits(const PlatePattern& p) const {
+    return (size(0) <= p.cols && size(1) <= p.rows) || (size(0) <= p.rows && size(1) <= p.cols);
+  }
+};
+
+Span span_of(const std::map<Index, int>& lattice) {
+  Span s;
+  for (const auto& [index, blob] : lattice) s.add(index);
+  return s;
+}
+
+Eigen::Vector2d plate_point(const Index& x, double pitch) { return pitch * Eigen::Vector2d(x[0], x[1]); }
+
+/// The shortest image distance between lattice neighbours, pixels.
+double lattice_step_px(const std::map<Index, int>& lattice, const std::vector<Blob>& blobs) {
+  double step = std::numeric_limits<double>::infinity();
+  for (const auto& [index, k] : lattice)
+    for (size_t axis = 0; axis < 2; ++axis) {
+      Index next = index;
+      ++next[axis];
+      const auto it = lattice.find(next);
+      if (it != lattice.end())
+        step = std::min(step, (blobs[size_t(it->second)].centre - blobs[size_t(k)].centre).norm());
+    }
+  return step;
+}
+
+/// How far a blob may lie from its lattice prediction: blob centroids are
+/// good to a pixel, and without the camera the homography also misses the
+/// lens distortion, a small fraction of a step.
+double lattice_tolerance_px(double step_px) { return std::max(3.0, 0.1 * step_px); }
+
+/// Checks the grown lattice with a robust homography (dropping points off it)
+/// and completes it: every index the plate can still hold whose predicted
+/// image has a compatible blob within `tolerance_px` joins. Repeats until
+/// nothing changes; returns the last homography (nullopt if none fits).
+std::optional<Eigen::Matrix3d> complete_lattice(const std::vector<Blob>& blobs, const PlatePattern& pattern,
+                                                const FitSpace& space, double tolerance_px,
+                                                std::map<Index, int>* lattice) {
+  const double tol = tolerance_px / space.pixels_per_unit();
+  std::optional<Eigen::Matrix3d> H;
+  for (int pass = 0; pass < 20 && lattice->size() >= 4; ++pass) {
+    std::vector<Eigen::Vector2d> plate, image;
+    std::vector<Index> order;
+    std::vector<char> taken(blobs.size(), 0);
+    for (const auto& [index, blob] : *lattice) {
+      order.push_back(index);
+      plate.push_back(plate_point(index, pattern.pitch_m));
+      image.push_back(space.from_pixel(blobs[size_t(blob)].centre));
+      taken[size_t(blob)] = 1;
+    }
+    std::vector<bool> inlier;
+    H = fit_homography(plate, image, tol, &inlier);
+    if (!H) return std::nullopt;
+    bool changed = false;
+    for (size_t k = 0; k < order.size(); ++k)
+      if (!inlier[k]) {
+        taken[size_t(lattice->at(order[k]))] = 0;
+        lattice->erase(order[k]);
+        changed = true;
+      }
+    std::vector<double> areas;
+    for (const auto& [index, blob] : *lattice) areas.push_back(blobs[size_t(blob)].area);
+    if (areas.empty()) return std::nullopt;
+    std::nth_element(areas.begin(), areas.begin() + long(areas.size() / 2), areas.end());
+    const double area = areas[areas.size() / 2];
+    Span span = span_of(*lattice);
+    const int reach = std::max(pattern.cols, pattern.rows) - 1;
+    for (int j = span.hi[1] - reach; j <= span.lo[1] + reach; ++j)
+      for (int i = span.hi[0] - reach; i <= span.lo[0] + reach; ++i) {
+        const Index x{i, j};
+        if (lattice->count(x)) continue;
+        Span grown = span;
+        grown.add(x);
+        if (!grown.fits(pattern)) continue;
+        const auto px = space.to_pixel(apply(*H, plate_point(x, pattern.pitch_m)));
+        if (!px) continue;
+        const int k = nearest_free(blobs, taken, *px, tolerance_px, area);
+        if (k < 0) continue;
+        (*lattice)[x] = k;
+        taken[size_t(k)] = 1;
+        span = grown;
+        changed = true;
+      }
+    if (!changed) break;
+  }
+  return H;
+}
+
+/// Members minus empty places: indices in the lattice's index box whose
+/// predicted centre is in the image but that hold no member. Blobs in the
+/// middle of the cells make, with the discs, a denser lattice half empty,
+/// which so loses against the plate's.
+int lattice_score(const std::map<Index, int>& lattice, const Eigen::Matrix3d& H, const PlatePattern& pattern,
+                  const FitSpace& space, const cv::Size& image) {
+  const Span span = span_of(lattice);
+  int score = 0;
+  for (int j = span.lo[1]; j <= span.hi[1]; ++j)
+    for (int i = span.lo[0]; i <= span.hi[0]; ++i) {
+      if (lattice.count({i, j})) {
+        ++score;
+        continue;
+      }
+      const auto px = space.to_pixel(apply(H, plate_point({i, j}, pattern.pitch_m)));
+      score -=
+          px && px->x() >= 0.0 && px->y() >= 0.0 && px->x() <= image.width - 1 && px->y() <= image.height - 1;
+    }
+  return score;
+}
+
+/// The best consistent lattice (by lattice_score) among those grown from a
+/// few seeds, those nearest the middle of the candidates first.
+std::map<Index, int> find_lattice(const std::vector<Blob>& blobs, const PlatePattern& pattern,
+                                  const FitSpace& space, const cv::Size& image) {
+  Eigen::Vector2d mid = Eigen::Vector2d::Zero();
+  for (const Blob& b : blobs) mid += b.centre;
+  mid /= double(blobs.size());
+  std::vector<size_t> order(blobs.size());
+  for (size_t k = 0; k < order.size(); ++k) order[k] = k;
+  std::sort(order.begin(), order.end(), [&](size_t a, size_t b) {
+    return (blobs[a].centre - mid).squaredNorm() < (blobs[b].centre - mid).squaredNorm();
+  });
+  std::map<Index, int> best;
+  int best_score = std::numeric_limits<int>::min();
+  int tried = 0;
+  for (size_t k : order) {
+    const auto steps = seed_steps(blobs, k);
+    if (!steps) continue;
+    std::map<Index, int> lattice = grow_lattice(blobs, k, *steps);
+    const auto H =
+        complete_lattice(blobs, pattern, space,
+                         lattice_tolerance_px(std::min((*steps)[0].norm(), (*steps)[1].norm())), &lattice);
+    if (H && span_of(lattice).fits(pattern)) {
+      const int score = lattice_score(lattice, *H, pattern, space, image);
+      if (score > best_score) best_score = score, best = std::move(lattice);
+    }
+    if (++tried == 5 || best_score == pattern.cols * pattern.rows) break;  // the whole plate
+  }
+  return best;
+}
+
+// --- stage 3: sub-pixel centres ---------------------------------------------------------
+
+struct Centroid {
+  Eigen::Vector2d px = Eigen::Vector2d::Zero();
+  double area = 0.0;  ///< sum of the coverage, pixels
+};
+
+/// The window of a coverage centroid: how far it reaches beyond the blob's
+/// rim, and the width of the board ring just outside it (pixels).
+struct Window {
+  double margin, ring;
+};
+
+/// An ellipse centred at the origin as the quadratic form x^T Q x <= 1.
+struct EllipseForm {
+  double a = 0.0, b = 0.0, c = 0.0;  ///< Q = [a b; b c]
+  EllipseForm(const Eigen::Matrix2d& R, const Eigen::Vector2d& semi_axes) {
+    const Eigen::Matrix2d Q = R * semi_axes.cwiseInverse().cwiseAbs2().asDiagonal() * R.transpose();
+    a = Q(0, 0), b = Q(0, 1), c = Q(1, 1);
+  }
+  double operator()(double dx, double dy) const { return a * dx * dx + 2.0 * b * dx * dy + c * dy * dy; }
+  /// The integer u with (u - cx, v - cy) inside, clipped to [0, width): false when none.
+  bool row_span(double cx, double cy, int v, int width, int* u0, int* u1) const {
+    const double dy = v - cy, h = b * dy, disc = h * h - a * (c * dy * dy - 1.0);
+    if (disc < 0.0) return false;
+    const double s = std::sqrt(disc);
+    *u0 = std::max(0, int(std::ceil(cx + (-h - s) / a)));
+    *u1 = std::min(width - 1, int(std::floor(cx + (-h + s) / a)));
+    return *u0 <= *u1;
+  }
+};
+
+/// Coverage-weighted centroid of a dark disc: coverage (B - I) / (B - D),
+/// clipped to [0, 1], over an elliptical window `w.margin` larger than the
+/// blob, re-centred until the centroid settles. The board level B is fitted
+/// (linear in u, v: vignetting, shading) on a ring just outside the window
+/// (where it is in the image), the disc level D is the median of the disc's
+/// inner half. nullopt when the window leaves the image, or the ring is not
+/// plain board (the disc is partly hidden, or something dark is next to it),
+/// or the contrast or the coverage's area is implausible. `room` bounds the
+/// ring's outer semi-axis (pixels) to keep it clear of other blobs.
+std::optional<Centroid> coverage_centroid(const cv::Mat& gray, const Blob& blob, const Window& w,
+                                          double room) {
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(blob.cov);
+  const Eigen::Matrix2d R = es.eigenvectors();
+  const Eigen::Vector2d semi = 2.0 * es.eigenvalues().cwiseSqrt();
+  const Eigen::Vector2d inner = semi.array() + w.margin, ring_in = inner.array() + 1.0;
+  const double width = std::min(w.ring, room - ring_in.maxCoeff());
+  if (width < 2.0) return std::nullopt;
+  const Eigen::Vector2d ring_out = ring_in.array() + width;
+  const EllipseForm in_window(R, inner), in_ring(R, ring_in), out_ring(R, ring_out), in_half(R, 0.5 * semi);
+
+  // Board and disc levels around the blob's centre.
+  const Eigen::Vector2d c0 = blob.centre;
+  const int r = int(std::ceil(ring_out.maxCoeff()));
+  Eigen::Matrix3d N = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d rhs = Eigen::Vector3d::Zero();
+  std::vector<Eigen::Vector3d> ring;  // du, dv, grey
+  std::vector<double> disc;
+  for (int v = std::max(0, int(c0.y()) - r); v <= std::min(gray.rows - 1, int(c0.y()) + r + 1); ++v) {
+    int u0, u1;
+    if (!out_ring.row_span(c0.x(), c0.y(), v, gray.cols, &u0, &u1)) continue;
+    const std::uint8_t* row = gray.ptr<std::uint8_t>(v);
+    for (int u = u0; u <= u1; ++u) {
+      const double du = u - c0.x(), dv = v - c0.y(), g = row[u];
+      if (in_ring(du, dv) > 1.0) {
+        const Eigen::Vector3d a(1.0, du, dv);
+        N += a * a.transpose();
+        rhs += g * a;
+        ring.emplace_back(du, dv, g);
+      } else if (in_half(du, dv) <= 1.0) {
+        disc.push_back(g);
+      }
+    }
+  }
+  // At least 40 % of the ring in the image, and the disc's middle seen.
+  if (double(ring.size()) < 0.4 * M_PI * (ring_out.prod() - ring_in.prod()) || disc.size() < 4)
+    return std::nullopt;
+  const Eigen::Vector3d board = N.ldlt().solve(rhs);
+  std::nth_element(disc.begin(), disc.begin() + long(disc.size() / 2), disc.end());
+  const double D = disc[disc.size() / 2];
+  const double contrast = board(0) - D;
+  if (!(contrast > 10.0)) return std::nullopt;
+  // Ring pixels far off the board plane mean something else is there.
+  size_t off_board = 0;
+  for (const Eigen::Vector3d& p : ring)
+    off_board += std::abs(p.z() - board.dot(Eigen::Vector3d(1.0, p.x(), p.y()))) > 0.25 * contrast;
+  if (off_board > ring.size() / 100) return std::nullopt;
+
+  Eigen::Vector2d c = c0;
+  Centroid out;
+  const int ri = int(std::ceil(inner.maxCoeff()));
+  for (int iter = 0; iter < 8; ++iter) {
+    if (c.x() - ri < 0 || c.y() - ri < 0 || c.x() + ri > gray.cols - 1 || c.y() + ri > gray.rows - 1)
+      return std::nullopt;
+    Eigen::Vector2d sum = Eigen::Vector2d::Zero();
+    double wsum = 0.0;
+    for (int v = int(c.y()) - ri; v <= int(c.y()) + ri + 1; ++v) {
+      int u0, u1;
+      if (!in_window.row_span(c.x(), c.y(), v, gray.cols, &u0, &u1)) continue;
+      const std::uint8_t* row = gray.ptr<std::uint8_t>(v);
+      for (int u = u0; u <= u1; ++u) {
+        const double B = board(0) + board(1) * (u - c0.x()) + board(2) * (v - c0.y());
+        const double cover = std::clamp((B - row[u]) / (B - D), 0.0, 1.0);
+        sum += cover * Eigen::Vector2d(u, v);
+        wsum += cover;
+      }
+    }
+    if (wsum <= 0.0) return std::nullopt;
+    const Eigen::Vector2d next = sum / wsum;
+    out.area = wsum;
+    const double moved = (next - c).norm();
+    c = next;
+    if ((c - c0).norm() > w.margin) return std::nullopt;  // wandered off the blob
+    if (moved < 1e-3) break;
+  }
+  // The coverage's area must agree with the blob's (threshold and blur aside).
+  const double blob_area = M_PI * semi.prod();
+  if (out.area < 0.7 * blob_area || out.area > 1.5 * blob_area) return std::nullopt;
+  out.px = c;
+  return out;
+}
+
+/// The centroid with the widest window that fits: a generous margin for the
+/// blur first; then, for discs near the image border or next to something
+/// else, tighter ones (still about 3.5 PSF sigmas of a sharp lens beyond the
+/// rim).
+std::optional<Centroid> disc_centroid(const cv::Mat& gray, const Blob& blob, double room) {
+  const Window windows[] = {{5.0, std::clamp(0.3 * blob.semi_major, 4.0, 12.0)}, {3.5, 4.0}, {2.5, 3.0}};
+  for (const Window& w : windows)
+    if (const auto c = coverage_centroid(gray, blob, w, room)) return c;
+  return std::nullopt;
+}
+
+// --- index frame ---------------------------------------------------------------------------
+
+/// Re-indexes the points by the lattice symmetry (one of the 8 of the square
+/// grid) that makes the index frame right-handed in the image (v down) with
+/// +i as close to "right" as possible, then shifts the smallest i and j to 0
+/// and sorts row-major.
+void normalise_indices(std::vector<PlatePoint>* points) {
+  // Mean image directions of +i and +j: the linear part of an affine fit.
+  Eigen::Vector2d mi = Eigen::Vector2d::Zero(), mp = Eigen::Vector2d::Zero();
+  for (const PlatePoint& p : *points) mi += p.index.cast<double>(), mp += p.px;
+  mi /= double(points->size());
+  mp /= double(points->size());
+  Eigen::Matrix2d S_ii = Eigen::Matrix2d::Zero(), S_pi = Eigen::Matrix2d::Zero();
+  for (const PlatePoint& p : *points) {
+    const Eigen::Vector2d di = p.index.cast<double>() - mi;
+    S_ii += di * di.transpose();
+    S_pi += (p.px - mp) * di.transpose();
+  }
+  const Eigen::Matrix2d E = S_pi * S_ii.inverse();  // columns: image step of +i, +j
+
+  Eigen::Matrix2i best = Eigen::Matrix2i::Identity();
+  double best_score = -std::numeric_limits<double>::infinity();
+  for (int mirror = 0; mirror < 2; ++mirror)
+    for (int turn = 0; turn < 4; ++turn) {
+      Eigen::Matrix2i S;  // new index = S * old
+      const int c = turn == 0 ? 1 : turn == 2 ? -1 : 0, s = turn == 1 ? 1 : turn == 3 ? -1 : 0;
+      S << c, -s, s, c;
+      if (mirror) S.col(1) *= -1;
+      const Eigen::Matrix2d En = E * S.cast<double>().transpose();  // S orthogonal: S^-1 = S^T
+      if (En.determinant() <= 0.0) continue;                        // not right-handed with v down
+      const double score = En(0, 0) / En.col(0).norm();
+      if (score > best_score) best_score = score, best = S;
+    }
+  Eigen::Vector2i lo(std::numeric_limits<int>::max(), std::numeric_limits<int>::max());
+  for (PlatePoint& p : *points) {
+    p.index = best * p.index;
+    lo = lo.cwiseMin(p.index);
+  }
+  for (PlatePoint& p : *points) p.index -= lo;
+  std::sort(points->begin(), points->end(), [](const PlatePoint& a, const PlatePoint& b) {
+    return a.index.y() != b.index.y() ? a.index.y() < b.index.y() : a.index.x() < b.index.x();
+  });
+}
+
+// --- the detectors ------------------------------------------------------------------------
+
+PlateDetection rejected(const std::string& why) {
+  PlateDetection d;
+  d.rejected = why;
+  return d;
+}
+
+PlateDetection detect_circles(const cv::Mat& gray, const PlatePattern& pattern,
+                              const PlateDetectOptions& options, const CameraModel* camera) {
+  const FitSpace space(camera);
+  const int max_area = int(gray.total() / size_t(options.min_points));
+  const std::vector<Blob> blobs = find_dark_blobs(gray, options.min_disc_area_px, max_area);
+  const std::string need = ", need at least " + std::to_string(options.min_points);
+  const std::string found =
+      "found " + std::to_string(blobs.size()) + (blobs.size() == 1 ? " disc" : " discs");
+  if (int(blobs.size()) < options.min_points) return rejected(found + need);
+  const std::map<Index, int> lattice = find_lattice(blobs, pattern, space, gray.size());
+  if (int(lattice.size()) < options.min_points)
+    return rejected(found + ", but only " + std::to_string(lattice.size()) + " form a lattice" + need);
+
+  // Sub-pixel centres, each ring kept clear of the other blobs.
+  struct Disc {
+    Index index;
+    Centroid c;
+  };
+  std::vector<Disc> discs;
+  for (const auto& [index, k] : lattice) {
+    const Blob& b = blobs[size_t(k)];
+    double room = std::numeric_limits<double>::infinity();
+    for (size_t m = 0; m < blobs.size(); ++m)
+      if (m != size_t(k))
+        room = std::min(room, (blobs[m].centre - b.centre).norm() - blobs[m].semi_major - 3.0);
+    if (const auto c = disc_centroid(gray, b, room)) discs.push_back({index, *c});
+  }
+  if (int(discs.size()) < options.min_points)
+    return rejected("only " + std::to_string(discs.size()) + " discs have sub-pixel centres" + need);
+  std::vector<Eigen::Vector2d> plate, px, image;
+  for (const Disc& d : discs) {
+    plate.push_back(plate_point(d.index, pattern.pitch_m));
+    px.push_back(d.c.px);
+    image.push_back(space.from_pixel(d.c.px));
+  }
+  const double lattice_tol_px = lattice_tolerance_px(lattice_step_px(lattice, blobs));
+
+  if (options.correct_perspective_bias) {
+    // The homography of the uncorrected centres predicts the offsets well
+    // enough: refitting it to the corrected centres and predicting again
+    // changes the paper scenario's errors by less than 1e-4 px.
+    const auto H = fit_homography(plate, image, lattice_tol_px / space.pixels_per_unit());
+    if (!H) return rejected("the disc centres fit no homography");
+    // The disc radius: given, or from the imaged areas (area = pi r^2 |det d px / d plate|).
+    double radius = 0.5 * pattern.disc_diameter_m;
+    if (radius == 0.0) {
+      std::vector<double> r2;
+      const double h = 1e-3 * pattern.pitch_m;
+      for (size_t k = 0; k < discs.size(); ++k) {
+        const auto p0 = space.to_pixel(apply(*H, plate[k]));
+        const auto pu = space.to_pixel(apply(*H, plate[k] + Eigen::Vector2d(h, 0.0)));
+        const auto pv = space.to_pixel(apply(*H, plate[k] + Eigen::Vector2d(0.0, h)));
+        if (p0 && pu && pv)
+          r2.push_back(discs[k].c.area * h * h / (M_PI * std::abs(cross2(*pu - *p0, *pv - *p0))));
+      }
+      if (r2.empty()) return rejected("could not estimate the disc diameter");
+      std::nth_element(r2.begin(), r2.begin() + long(r2.size() / 2), r2.end());
+      radius = std::sqrt(r2[r2.size() / 2]);
+    }
+    for (size_t k = 0; k < discs.size(); ++k)
+      if (const auto offset = space.centroid_offset(*H, plate[k], radius)) {
+        px[k] -= *offset;
+        image[k] = space.from_pixel(px[k]);
+      }
+  }
+
+  // Final check: every centre on one robust plate homography.
+  const double tolerance_px = camera ? options.max_residual_px : lattice_tol_px;
+  std::vector<bool> inlier;
+  if (!fit_homography(plate, image, tolerance_px / space.pixels_per_unit(), &inlier))
+    return rejected("the disc centres fit no homography");
+  PlateDetection out;
+  for (size_t k = 0; k < discs.size(); ++k) {
+    if (!inlier[k]) continue;
+    PlatePoint p;
+    p.index = Eigen::Vector2i(discs[k].index[0], discs[k].index[1]);
+    p.px = px[k];
+    out.points.push_back(p);
+  }
+  if (int(out.points.size()) < options.min_points)
+    return rejected("only " + std::to_string(out.points.size()) + " disc centres fit the plate's homography" +
+                    need);
+  normalise_indices(&out.points);
+  return out;
+}
+
+PlateDetection detect_chessboard(const cv::Mat& gray, const PlatePattern& pattern) {
+  std::vector<cv::Point2f> corners;
+  const cv::Size size(pattern.cols, pattern.rows);
+  // The fast check gives up quickly on images without a board.
+  const int flags = cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE | cv::CALIB_CB_FAST_CHECK;
+  if (!cv::findChessboardCorners(gray, size, corners, flags))
+    return rejected("chessboard with " + std::to_string(pattern.cols) + "x" + std::to_string(pattern.rows) +
+                    " inner corners not found");
+  // Search window: a quarter of the shortest corner spacing, within [2, 10] pixels.
+  double spacing = std::numeric_limits<double>::infinity();
+  for (int r = 0; r < pattern.rows; ++r)
+    for (int c = 0; c + 1 < pattern.cols; ++c)
+      spacing = std::min(spacing, double(cv::norm(corners[size_t(r * pattern.cols + c + 1)] -
+                                                  corners[size_t(r * pattern.cols + c)])));
+  const int half = std::clamp(int(spacing / 4.0), 2, 10);
+  cv::cornerSubPix(gray, corners, cv::Size(half, half), cv::Size(-1, -1),
+                   cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 50, 1e-3));
+  PlateDetection out;
+  for (size_t k = 0; k < corners.size(); ++k) {
+    PlatePoint p;
+    p.index = Eigen::Vector2i(int(k) % pattern.cols, int(k) / pattern.cols);
+    p.px = Eigen::Vector2d(corners[k].x, corners[k].y);
+    out.points.push_back(p);
+  }
+  normalise_indices(&out.points);
+  return out;
+}
+
+}  // namespace
+
+PlateDetection detect_plate(const cv::Mat& gray, const PlatePattern& pattern,
+                            const PlateDetectOptions& options, const CameraModel* camera) {
+  if (gray.empty()) throw std::invalid_argument("detect_plate: the image is empty");
+  if (gray.type() != CV_8UC1)
+    throw std::invalid_argument("detect_plate: the image must be CV_8UC1, got " +
+                                cv::typeToString(gray.type()));
+  validate(pattern);
+  if (options.min_points < 4)
+    throw std::invalid_argument("detect_plate: min_points must be at least 4, got " +
+                                std::to_string(options.min_points));
+  if (camera) camera->validate();
+  return pattern.kind == PlatePattern::Kind::kCircles ? detect_circles(gray, pattern, options, camera)
+                                                      : detect_chessboard(gray, pattern);
+}
+
+}  // namespace selfview::detect

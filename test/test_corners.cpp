@@ -1,0 +1,230 @@
+// Fingertip corner extraction on rendered images (image front-end issue).
+// The issue's accuracy target (rms <= 0.05 px, nothing visible off by more
+// than 0.5 px) is not yet met (on-line 0.08 px rms, PCC 0.15 px): the
+// accuracy tests below guard the level measured now (README, "Image
+// front-end", `selfview evaluate --mode corners`) so it cannot silently regress.
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <map>
+
+#include <nlohmann/json.hpp>
+
+#include "selfview/detect/corners.h"
+#include "selfview/sim/self_viewing.h"
+#include "paper_scenario.h"
+
+using namespace selfview;
+using namespace selfview::detect;
+using namespace selfview::sim;
+
+namespace {
+const Scenario& paper() { return selfview::test::paper_scenario(); }
+
+struct Errors {
+  double sq = 0.0, worst = 0.0;
+  int n = 0, missed = 0, false_visible = 0;
+  void add(const CornerObservation& o, const CornerTruth& t) {
+    if (o.visible && !t.visible) ++false_visible;
+    if (!o.visible) {
+      missed += t.visible;
+      return;
+    }
+    const double e = (o.px - t.px).norm();
+    sq += e * e;
+    worst = std::max(worst, e);
+    ++n;
+  }
+  double rms() const { return n ? std::sqrt(sq / n) : 0.0; }
+};
+
+/// Corners of `frames` seeded frames of one kind, predicted from the true pose
+/// or from the undisturbed mount (stale: off by up to ~40 px after table2's drift).
+Errors measure(bool online, bool stale, int frames, std::uint64_t seed) {
+  const SelfViewSimulator sim(paper());
+  std::mt19937_64 rng(seed);
+  Errors e;
+  for (int i = 0; i < frames; ++i) {
+    const std::optional<Disturbance> d = sim.draw_disturbance(size_t(i % 2), rng);
+    const Shot shot = online ? sim.online_shot(rng(), d) : sim.random_pcc_shot(rng, d);
+    const Frame f = sim.render(shot);
+    const Eigen::Isometry3d prediction = stale ? paper().mount.cam_from_gripper() : shot.cam_from_gripper;
+    const auto obs = extract_corners(f.image, paper().camera, corner_models(paper(), prediction), prediction);
+    for (size_t k = 0; k < obs.size(); ++k) e.add(obs[k], f.truth.corners[k]);
+  }
+  std::printf("%s, %s prediction: rms %.3f px, worst %.3f px, %d found, %d missed, %d invented\n",
+              online ? "on-line" : "PCC", stale ? "stale" : "exact", e.rms(), e.worst, e.n, e.missed, e.false_visible);
+  return e;
+}
+}  // namespace
+
+TEST(CornerModels, EdgesSeenFromTheMount) {
+  const auto models = corner_models(paper(), paper().mount.cam_from_gripper());
+  ASSERT_EQ(models.size(), 6u);
+  for (const auto& m : models) {
+    EXPECT_GT(m.edge_len_m[0], 0.0) << m.name;
+    EXPECT_GT(m.edge_len_m[1], 0.0) << m.name;
+    EXPECT_NEAR(std::abs(m.edge_dir[0].dot(m.edge_dir[1])), 0.0, 1e-12) << m.name;  // box edges
+  }
+  // The inner front corners use their two contact-plane edges; the back ones the vertical edge.
+  EXPECT_EQ(models[0].name, "inner_left_front");
+  EXPECT_EQ(models[0].edge_dir[0].z() + models[0].edge_dir[1].z(), 0.0);
+  EXPECT_EQ(models[2].name, "inner_right_back");
+  EXPECT_EQ(std::min(models[2].edge_dir[0].z(), models[2].edge_dir[1].z()), -1.0);
+  Scenario bad = paper();
+  bad.gripper_points[0].in_gripper.x() = 0.02;
+  EXPECT_THROW(corner_models(bad, paper().mount.cam_from_gripper()), std::invalid_argument);
+}
+
+TEST(Corners, OnlineFramesAccuracyRegressionGuard) {
+  const Errors exact = measure(true, false, 12, 21);
+  EXPECT_EQ(exact.false_visible, 0);
+  EXPECT_EQ(exact.missed, 0);
+  EXPECT_LT(exact.rms(), 0.10);   // measured 0.07; the issue's target 0.05 is open
+  EXPECT_LT(exact.worst, 0.5);    // the issue's limit holds on on-line frames
+  // A prediction tens of pixels off is recovered by the widening search.
+  const Errors stale = measure(true, true, 12, 21);
+  EXPECT_EQ(stale.false_visible, 0);
+  EXPECT_GE(stale.n, exact.n - 2);
+  EXPECT_LT(stale.worst, 0.5);
+}
+
+TEST(Corners, PccFramesInventNoCorner) {
+  // Discs beside the fingertips make the PCC image harder; its rms (0.15 px)
+  // is not asserted here because it misses the target (README: open).
+  const Errors exact = measure(false, false, 12, 22);
+  EXPECT_EQ(exact.false_visible, 0);
+  EXPECT_GE(exact.n, 60);
+  EXPECT_LT(exact.worst, 1.0);
+}
+
+TEST(Corners, AnOccludedCornerIsNotInvented) {
+  // A block in front of inner_right_back has a corner of its own with the
+  // same two edge directions a few pixels away: only the pose gate (one
+  // camera pose must explain every corner) tells it apart.
+  Scenario s = paper();
+  s.scene.object_size_m << 0.01, 0.01, 0.03;
+  s.scene.object_centre_in_gripper_m << 0.018, 0.004, -0.016;
+  const SelfViewSimulator sim(s);
+  for (std::uint64_t seed : {3u, 4u, 5u}) {
+    const Shot shot = sim.online_shot(seed);
+    const Frame f = sim.render(shot);
+    const auto obs = extract_corners(f.image, s.camera, corner_models(s, shot.cam_from_gripper), shot.cam_from_gripper);
+    for (size_t k = 0; k < obs.size(); ++k) {
+      EXPECT_EQ(obs[k].visible, f.truth.corners[k].visible) << obs[k].name << ": " << obs[k].reason;
+      if (obs[k].name == "inner_right_back") {
+        EXPECT_FALSE(obs[k].reason.empty());
+      }
+    }
+    // Without the gate the block's corner would be taken for the fingertip's.
+    CornerOptions ungated;
+    ungated.max_pose_residual_px = 0.0;
+    const auto raw = extract_corners(f.image, s.camera, corner_models(s, shot.cam_from_gripper), shot.cam_from_gripper,
+                                     ungated);
+    EXPECT_TRUE(raw[2].visible && raw[2].name == "inner_right_back");
+  }
+}
+
+TEST(Corners, OutOfViewCornersAreNotVisibleAndNothingIsInvented) {
+  const SelfViewSimulator sim(paper());
+  // A camera turned far to the left: the right fingertips leave the image.
+  Disturbance d;
+  d.cam_new_from_cam = disturbance_cam_new_from_cam(Eigen::Vector3d::UnitY(), Eigen::Vector3d::Zero(), -0.3);
+  const Shot away = sim.online_shot(4, d);
+  const Frame g = sim.render(away);
+  const auto obs = extract_corners(g.image, paper().camera, corner_models(paper(), away.cam_from_gripper),
+                                   away.cam_from_gripper);
+  int hidden = 0;
+  for (size_t k = 0; k < obs.size(); ++k) {
+    if (!g.truth.corners[k].visible) {
+      ++hidden;
+      EXPECT_FALSE(obs[k].visible) << obs[k].name;
+      EXPECT_FALSE(obs[k].reason.empty()) << obs[k].name;
+    }
+  }
+  EXPECT_GE(hidden, 2);
+  // An image without a gripper: nothing is invented.
+  const cv::Mat flat(576, 768, CV_8U, cv::Scalar(128));
+  const Eigen::Isometry3d nominal = paper().mount.cam_from_gripper();
+  for (const auto& o : extract_corners(flat, paper().camera, corner_models(paper(), nominal), nominal)) {
+    EXPECT_FALSE(o.visible) << o.name;
+  }
+}
+
+TEST(Corners, AcquisitionFindsTheFingertipsWithoutAPositionPrediction) {
+  // Only the nominal mount's edge directions are used; the disturbed frames
+  // move the corners by up to ~40 px from the nominal positions.
+  const SelfViewSimulator sim(paper());
+  std::mt19937_64 rng(31);
+  const Eigen::Isometry3d nominal = paper().mount.cam_from_gripper();
+  int found = 0, truth_visible = 0;
+  for (int i = 0; i < 4; ++i) {
+    const std::optional<Disturbance> d = sim.draw_disturbance(size_t(i % 2), rng);
+    const Shot shot = i < 2 ? sim.online_shot(rng(), d) : sim.random_pcc_shot(rng, d);
+    const Frame f = sim.render(shot);
+    const auto obs = acquire_corners(f.image, paper().camera, corner_models(paper(), nominal), nominal);
+    for (size_t k = 0; k < obs.size(); ++k) {
+      truth_visible += f.truth.corners[k].visible;
+      if (!obs[k].visible) continue;
+      ++found;
+      EXPECT_TRUE(f.truth.corners[k].visible) << obs[k].name;
+      // On-line within the issue's 0.5 px; PCC frames (discs beside the corners) within 1 px: open.
+      EXPECT_LT((obs[k].px - f.truth.corners[k].px).norm(), i < 2 ? 0.5 : 1.0) << "frame " << i << " " << obs[k].name;
+    }
+  }
+  EXPECT_GE(found, truth_visible - 2);
+  // Nothing to acquire in an image without a gripper.
+  const cv::Mat flat(576, 768, CV_8U, cv::Scalar(128));
+  for (const auto& o : acquire_corners(flat, paper().camera, corner_models(paper(), nominal), nominal)) {
+    EXPECT_FALSE(o.visible);
+  }
+}
+
+TEST(Corners, BadImagesAreRejectedClearly) {
+  const auto models = corner_models(paper(), paper().mount.cam_from_gripper());
+  EXPECT_THROW(extract_corners(cv::Mat(), paper().camera, models, paper().mount.cam_from_gripper()),
+               std::invalid_argument);
+  EXPECT_THROW(extract_corners(cv::Mat(576, 768, CV_32F), paper().camera, models, paper().mount.cam_from_gripper()),
+               std::invalid_argument);
+}
+
+TEST(Cli, DetectPlateAndCornersWriteJson) {
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::path(::testing::TempDir()) / "selfview_detect";
+  fs::remove_all(dir);
+  const std::string cli = SELFVIEW_CLI, scen = std::string(SELFVIEW_SOURCE_DIR) + "/config/scenarios/paper.yaml";
+  const auto run = [&](const std::string& args) { return std::system((cli + " " + args + " > /dev/null 2>&1").c_str()); };
+  ASSERT_EQ(run("render " + scen + " --kind pcc --count 1 --out " + dir.string()), 0);
+  const std::string img = (dir / "pcc_0000.png").string(), gt = (dir / "pcc_0000.json").string();
+  ASSERT_EQ(run("detect plate --pattern circles:8x8:0.01:0.005 --scenario " + scen + " " + img + " --json " +
+                (dir / "plate.json").string()),
+            0);
+  std::ifstream pin(dir / "plate.json");
+  const nlohmann::json plate = nlohmann::json::parse(pin);
+  EXPECT_TRUE(plate["rejected"].is_null());
+  EXPECT_GE(plate["points"].size(), 25u);
+  EXPECT_EQ(plate["points"][0]["index"].size(), 2u);
+  ASSERT_EQ(run("detect corners --scenario " + scen + " --cam-from-gripper " + gt + " " + img + " --json " +
+                (dir / "corners.json").string()),
+            0);
+  std::ifstream cin(dir / "corners.json");
+  const nlohmann::json corners = nlohmann::json::parse(cin);
+  std::ifstream gin(gt);
+  const nlohmann::json truth = nlohmann::json::parse(gin);
+  ASSERT_EQ(corners["corners"].size(), 6u);
+  for (const auto& [name, c] : corners["corners"].items()) {
+    EXPECT_TRUE(c.contains("quality")) << name;
+    if (!c["visible"].get<bool>()) continue;
+    const double du = c["px"][0].get<double>() - truth["corners"][name]["px"][0].get<double>();
+    const double dv = c["px"][1].get<double>() - truth["corners"][name]["px"][1].get<double>();
+    EXPECT_LT(std::hypot(du, dv), 1.0) << name;
+  }
+  // Bad input: a corrupt image and a pose that is no rigid transform are refused.
+  std::ofstream(dir / "bad.png") << "not a png";
+  EXPECT_NE(run("detect plate --pattern circles:8x8:0.01 " + (dir / "bad.png").string()), 0);
+  std::ofstream(dir / "pose.json") << "[[2,0,0,0],[0,1,0,0],[0,0,1,0.1],[0,0,0,1]]";
+  EXPECT_NE(run("detect corners --scenario " + scen + " --cam-from-gripper " + (dir / "pose.json").string() + " " + img), 0);
+}
