@@ -46,8 +46,8 @@ struct CornerOptions {
   double search_radius_px = 6.0;       ///< first search: the prediction is this good
   std::vector<double> widen_px = {24.0, 64.0};  ///< then candidates within these radii
   double near_px = 3.0;                ///< first scan line this far from the corner (blur)
-  double far_px = 30.0;                ///< last scan line (or the edge's end, if nearer)
-  double step_px = 1.0;                ///< between scan lines
+  double far_px = 90.0;                ///< last scan line (or the edge's end, if nearer)
+  double step_px = 3.0;                ///< between scan lines
   double min_gradient = 6.0;           ///< grey levels per pixel at the edge
   int min_edge_points = 8;             ///< inliers per edge
   double max_residual_px = 0.35;       ///< rms of an edge's inliers about its line
