@@ -1,8 +1,9 @@
 // Fingertip corner extraction on rendered images (image front-end issue).
 // The issue's accuracy target (rms <= 0.05 px, nothing visible off by more
-// than 0.5 px) is not yet met (on-line 0.06 px rms, PCC 0.12 px): the
-// accuracy tests below guard the level measured now (README, "Image
-// front-end", `selfview evaluate --mode corners`) so it cannot silently regress.
+// than 0.5 px): on-line frames are at about it (0.045-0.054 px rms, worst
+// 0.14 px); in the PCC image it is not met (0.10 px rms, worst 0.55 px). The
+// accuracy tests guard the level measured now (README, "Image front-end",
+// `selfview evaluate --mode corners`) so it cannot silently regress.
 #include <gtest/gtest.h>
 
 #include <cstdio>
@@ -83,7 +84,7 @@ TEST(Corners, OnlineFramesAccuracyRegressionGuard) {
   const Errors exact = measure(true, false, 12, 21);
   EXPECT_EQ(exact.false_visible, 0);
   EXPECT_EQ(exact.missed, 0);
-  EXPECT_LT(exact.rms(), 0.08);   // measured 0.06; the issue's target 0.05 is open
+  EXPECT_LT(exact.rms(), 0.06);   // at about the target 0.05: 0.045-0.054 px depending on the frames
   EXPECT_LT(exact.worst, 0.5);    // the issue's limit holds on on-line frames
   // A prediction tens of pixels off is recovered by the widening search.
   const Errors stale = measure(true, true, 12, 21);
@@ -93,7 +94,7 @@ TEST(Corners, OnlineFramesAccuracyRegressionGuard) {
 }
 
 TEST(Corners, PccFramesInventNoCorner) {
-  // Discs beside the fingertips make the PCC image harder; its rms (0.12 px)
+  // Discs beside the fingertips make the PCC image harder; its rms (0.10 px)
   // is not asserted here because it misses the target (README: open).
   const Errors exact = measure(false, false, 12, 22);
   EXPECT_EQ(exact.false_visible, 0);

@@ -157,13 +157,13 @@ struct Peak {
 
 template <typename Window>
 std::vector<Peak> scan_edge(const cv::Mat& img, const CameraModel& cam, const Eigen::Vector2d& centre,
-                            const Eigen::Vector2d& d, double near, double far, const CornerOptions& o,
-                            double kStep, Window window, int* scanned) {
+                            const Eigen::Vector2d& d, double near, double far, double step,
+                            const CornerOptions& o, double kStep, Window window, int* scanned) {
   const Eigen::Vector2d n(-d.y(), d.x());
   std::vector<Peak> peaks;
   std::vector<float> prof, grad;
   int line = 0;
-  for (double s = near; s <= far; s += o.step_px, ++line) {
+  for (double s = near; s <= far; s += step, ++line) {
     ++*scanned;
     double lo, hi;
     window(s, &lo, &hi);
@@ -296,6 +296,9 @@ Attempt attempt(const cv::Mat& img, const CameraModel& cam, const Eigen::Vector2
     // At an acute corner the other edge runs close beside this one: scan only
     // where it is at least 3.5 px away, outside the blur and centroid window.
     const double near = acute ? std::max(o.near_px, 3.5 / std::max(tanang, 1e-3)) : o.near_px;
+    // The intersection amplifies an edge's error by 1/sin(angle): scan
+    // proportionally more lines where the edges meet at a small angle.
+    const double step = o.step_px * std::max(0.35, std::sqrt(1.0 - cosang * cosang));
     auto wide = [&](double s, double* lo, double* hi) {
       const double limit = acute ? s * tanang - 2.5 : std::numeric_limits<double>::infinity();
       *lo = other_side < 0 ? std::max(-half, -limit) : -half;
@@ -303,7 +306,9 @@ Attempt attempt(const cv::Mat& img, const CameraModel& cam, const Eigen::Vector2
     };
     int scanned = 0;
     std::vector<EdgePoint> pts =
-        straight_edge(scan_edge(img, cam, centre, d, near, far, o, 1.0, wide, &scanned), d, 0.6, 10.0 * M_PI / 180.0);
+        // Every other scan line is enough for the RANSAC hypothesis.
+        straight_edge(scan_edge(img, cam, centre, d, near, far, 2.0 * step, o, 1.0, wide, &scanned), d, 0.6,
+                      10.0 * M_PI / 180.0);
     // Second pass: the strongest peak within +-1.5 px of the RANSAC line on
     // each scan line, for the robust least-squares fit below.
     if (const auto first = fit_line(pts, 2)) {
@@ -319,7 +324,7 @@ Attempt attempt(const cv::Mat& img, const CameraModel& cam, const Eigen::Vector2
         *hi = std::min(whi, off + 1.5);
       };
       scanned = 0;
-      const std::vector<Peak> close = scan_edge(img, cam, centre, d, near, far, o, 0.5, narrow, &scanned);
+      const std::vector<Peak> close = scan_edge(img, cam, centre, d, near, far, step, o, 0.5, narrow, &scanned);
       pts.clear();
       for (size_t i = 0; i < close.size();) {
         size_t j = i, arg = i;
@@ -331,7 +336,7 @@ Attempt attempt(const cv::Mat& img, const CameraModel& cam, const Eigen::Vector2
     }
     at.q.scanned[k] = scanned;
     int in_image = 0;  // scan lines fully inside the image
-    for (double s = near; s <= far; s += o.step_px) {
+    for (double s = near; s <= far; s += step) {
       const Eigen::Vector2d b = centre + s * d;
       in_image += cam.in_image(b + (half + 3.0) * n) && cam.in_image(b - (half + 3.0) * n);
     }
