@@ -6,11 +6,17 @@
 
 namespace selfview::sim {
 
+namespace {
+/// Squared distance from the principal point to the farthest image corner.
+double corner_radius2(const CameraModel& cam) {
+  return std::max(cam.cx * cam.cx, (cam.width - 1 - cam.cx) * (cam.width - 1 - cam.cx)) +
+         std::max(cam.cy * cam.cy, (cam.height - 1 - cam.cy) * (cam.height - 1 - cam.cy));
+}
+}  // namespace
+
 double vignette_factor(const CameraModel& cam, const Imaging& im, double u, double v) {
-  const double rc2 = std::max({cam.cx * cam.cx, (cam.width - 1 - cam.cx) * (cam.width - 1 - cam.cx)}) +
-                     std::max({cam.cy * cam.cy, (cam.height - 1 - cam.cy) * (cam.height - 1 - cam.cy)});
   const double r2 = (u - cam.cx) * (u - cam.cx) + (v - cam.cy) * (v - cam.cy);
-  return 1.0 - im.vignetting * r2 / rc2;
+  return 1.0 - im.vignetting * r2 / corner_radius2(cam);
 }
 
 cv::Mat expose(const CameraModel& cam, const std::vector<float>& radiance, const Imaging& im,
@@ -45,8 +51,7 @@ cv::Mat expose(const CameraModel& cam, const std::vector<float>& radiance, const
   rng.fill(noise, cv::RNG::NORMAL, 0.0, 1.0);
   const float off = float(im.offset_grey), read2 = float(im.read_noise_grey * im.read_noise_grey);
   const float inv_e = im.shot_noise ? float(1.0 / im.electrons_per_grey) : 0.0f;
-  const double rc2 = std::max(cam.cx * cam.cx, (W - 1 - cam.cx) * (W - 1 - cam.cx)) +
-                     std::max(cam.cy * cam.cy, (H - 1 - cam.cy) * (H - 1 - cam.cy));
+  const double rc2 = corner_radius2(cam);
   // gain * vignette = gain - k (du^2 + dv^2): no division in the pixel loop.
   const float gain = float(im.gain_grey), k = float(im.gain_grey * im.vignetting / rc2);
   std::vector<float> du2(static_cast<size_t>(W));

@@ -247,12 +247,17 @@ Renderer::Renderer(const CameraModel& camera, RenderOptions options) : camera_(c
     }
 }
 
-double Renderer::cast(const Scene& scene, const Eigen::Vector3d& direction_in_cam) const {
+std::vector<double> Renderer::cast(const Scene& scene, const std::vector<Eigen::Vector3d>& directions) const {
   const Prepared pr = prepare(scene, camera_);
   if (pr.count() > 64) throw std::invalid_argument("renderer: at most 64 primitives");
   const std::uint64_t all = pr.count() == 64 ? ~0ull : ((1ull << pr.count()) - 1);
-  const Hit h = trace(pr, direction_in_cam.cast<float>(), all);
-  return h.prim < 0 ? std::numeric_limits<double>::infinity() : double(h.t) * direction_in_cam.norm();
+  std::vector<double> out;
+  out.reserve(directions.size());
+  for (const Eigen::Vector3d& d : directions) {
+    const Hit h = trace(pr, d.cast<float>(), all);
+    out.push_back(h.prim < 0 ? std::numeric_limits<double>::infinity() : double(h.t) * d.norm());
+  }
+  return out;
 }
 
 void Renderer::render(const Scene& scene, std::vector<float>* radiance, RenderStats* stats) const {

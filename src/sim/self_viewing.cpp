@@ -170,10 +170,12 @@ Scene SelfViewSimulator::scene(const Shot& shot) const {
   return sc;
 }
 
-bool SelfViewSimulator::visible(const Scene& scene, const Eigen::Vector3d& p) const {
-  if (!(p.z() > 0.0)) return false;
-  const double hit = renderer_.cast(scene, p);
-  return hit >= p.norm() * (1.0 - 1e-5);
+std::vector<bool> SelfViewSimulator::visible(const Scene& scene, const std::vector<Eigen::Vector3d>& points) const {
+  const std::vector<double> hits = renderer_.cast(scene, points);
+  std::vector<bool> out(points.size());
+  for (size_t i = 0; i < points.size(); ++i)
+    out[i] = points[i].z() > 0.0 && hits[i] >= points[i].norm() * (1.0 - 1e-5);
+  return out;
 }
 
 FrameTruth SelfViewSimulator::truth(const Shot& shot) const {
@@ -181,35 +183,47 @@ FrameTruth SelfViewSimulator::truth(const Shot& shot) const {
   t.shot = shot;
   const Scene sc = scene(shot);
   const CameraModel& cam = scenario_.camera;
+  // Every point whose visibility is needed, cast against the scene at once.
+  std::vector<Eigen::Vector3d> points;
+  if (shot.has_gripper)
+    for (const GripperPoint& g : scenario_.gripper_points) points.push_back(shot.cam_from_gripper * g.in_gripper);
+  constexpr int kRim = 16;  // a disc is visible when its centre and these rim points are
+  const Plate& pl = scenario_.plate;
+  const double r = 0.5 * pl.disc_diameter_m;
+  const size_t first_disc = points.size();
+  if (shot.has_plate)
+    for (int row = 0; row < pl.rows; ++row)
+      for (int col = 0; col < pl.cols; ++col) {
+        const Eigen::Vector3d centre(col * pl.pitch_m, row * pl.pitch_m, 0.0);
+        points.push_back(shot.cam_from_plate * centre);
+        for (int k = 0; k < kRim; ++k) {
+          const double a = 2.0 * M_PI * k / kRim;
+          points.push_back(shot.cam_from_plate * (centre + r * Eigen::Vector3d(std::cos(a), std::sin(a), 0)));
+        }
+      }
+  const std::vector<bool> seen = visible(sc, points);
+  const auto imaged = [&](size_t i, Eigen::Vector2d* px) {
+    const auto p = project(cam, points[i]);
+    if (p && px) *px = *p;
+    return p && cam.in_image(*p) && seen[i];
+  };
   if (shot.has_gripper) {
-    for (const GripperPoint& g : scenario_.gripper_points) {
+    for (size_t i = 0; i < scenario_.gripper_points.size(); ++i) {
       CornerTruth c;
-      c.name = g.name;
-      const Eigen::Vector3d p = shot.cam_from_gripper * g.in_gripper;
-      const auto px = project(cam, p);
-      if (px) c.px = *px;
-      c.visible = px && cam.in_image(*px) && visible(sc, p);
+      c.name = scenario_.gripper_points[i].name;
+      c.visible = imaged(i, &c.px);
       t.corners.push_back(c);
     }
   }
   if (shot.has_plate) {
-    const Plate& pl = scenario_.plate;
-    const double r = 0.5 * pl.disc_diameter_m;
+    size_t i = first_disc;
     for (int row = 0; row < pl.rows; ++row)
-      for (int col = 0; col < pl.cols; ++col) {
+      for (int col = 0; col < pl.cols; ++col, i += 1 + kRim) {
         DiscTruth d;
         d.col = col;
         d.row = row;
-        const Eigen::Vector3d centre(col * pl.pitch_m, row * pl.pitch_m, 0.0);
-        const auto px = project(cam, shot.cam_from_plate * centre);
-        if (px) d.px = *px;
-        bool ok = px && cam.in_image(*px) && visible(sc, shot.cam_from_plate * centre);
-        for (int k = 0; ok && k < 16; ++k) {
-          const double a = 2.0 * M_PI * k / 16.0;
-          const Eigen::Vector3d rim = shot.cam_from_plate * (centre + r * Eigen::Vector3d(std::cos(a), std::sin(a), 0));
-          const auto rpx = project(cam, rim);
-          ok = rpx && cam.in_image(*rpx) && visible(sc, rim);
-        }
+        bool ok = imaged(i, &d.px);
+        for (int k = 1; ok && k <= kRim; ++k) ok = imaged(i + size_t(k), nullptr);
         d.visible = ok;
         t.discs.push_back(d);
       }

@@ -106,9 +106,10 @@ class Renderer {
   /// Radiance image, row-major, width x height floats in [0, 1].
   void render(const Scene& scene, std::vector<float>* radiance, RenderStats* stats = nullptr) const;
 
-  /// The nearest hit along the ray through a (sub)pixel: returns its distance
-  /// along the unit ray, or +inf. Used for ground-truth visibility.
-  double cast(const Scene& scene, const Eigen::Vector3d& direction_in_cam) const;
+  /// The distance to the nearest hit along each ray from the camera centre
+  /// (+inf where nothing is hit); the scene is prepared once for all of them.
+  /// Used for ground-truth visibility.
+  std::vector<double> cast(const Scene& scene, const std::vector<Eigen::Vector3d>& directions_in_cam) const;
 
  private:
   CameraModel camera_;

@@ -102,7 +102,8 @@ class SelfViewSimulator {
   Eigen::Vector3d plate_centre() const;
 
  private:
-  bool visible(const Scene& scene, const Eigen::Vector3d& point_in_cam) const;
+  /// In front of the camera and not occluded, for each point (camera frame).
+  std::vector<bool> visible(const Scene& scene, const std::vector<Eigen::Vector3d>& points_in_cam) const;
 
   Scenario scenario_;
   Renderer renderer_;
