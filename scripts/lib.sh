@@ -5,11 +5,14 @@ set -euo pipefail
 SELFVIEW_ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 # python3 on PATH may be a pyenv shim without ROS's modules: Debian's first.
 export PATH="/usr/bin:/bin:/usr/sbin:/sbin:${PATH}"
+# ccache keys on paths relative to the tree, so clones and worktrees share it.
+export CCACHE_BASEDIR="${CCACHE_BASEDIR:-$SELFVIEW_ROOT}"
 JOBS=$(nproc 2>/dev/null || echo 2)
 
 # What the ROS-free core, its tests and benchmarks need.
 SELFVIEW_DEBS_CORE=(cmake make g++ pkg-config libeigen3-dev libyaml-cpp-dev nlohmann-json3-dev
-  libcli11-dev libgtest-dev libgmock-dev libbenchmark-dev libopencv-dev)
+  libcli11-dev libgtest-dev libgmock-dev libbenchmark-dev libopencv-dev ccache
+  libvisp-dev libceres-dev libv4l-dev)
 # What the catkin build of the package needs on top.
 SELFVIEW_DEBS_ROS=(catkin ros-core-dev python3-rostest librostest-dev python3-catkin-pkg
   python3-empy)
