@@ -74,7 +74,9 @@ target_link_libraries(selfview_detect PUBLIC selfview_core)
 target_compile_options(selfview_detect PRIVATE ${SELFVIEW_WARNINGS})
 set_target_properties(selfview_detect PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
-add_executable(selfview src/cli/main.cpp)
+# main.cpp plus one file per group of subcommands (src/cli/cmd_*.cpp, see commands.h).
+file(GLOB SELFVIEW_CLI_COMMANDS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/cli/cmd_*.cpp)
+add_executable(selfview src/cli/main.cpp ${SELFVIEW_CLI_COMMANDS})
 target_link_libraries(selfview PRIVATE selfview_detect CLI11::CLI11)
 target_compile_options(selfview PRIVATE ${SELFVIEW_WARNINGS})
 

@@ -13,6 +13,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "commands.h"
 #include "selfview/evaluate.h"
 #include "selfview/io.h"
 #include "selfview/scenario.h"
@@ -256,7 +257,18 @@ int main(int argc, char** argv) {
   dcorners->add_option("--json", json_out, "write the corners as JSON (atomically)");
   dcorners->add_flag("--acquire", acquire, "search the whole image (the pose gives only the edge directions)");
 
-  CLI11_PARSE(app, argc, argv);
+  // Later commands live in their own files (src/cli/cmd_*.cpp) and run from
+  // CLI11 callbacks; an exception there reaches the handler below.
+  for (const auto& add : selfview::cli::command_registry()) add(app);
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  } catch (const std::exception& e) {
+    std::cerr << "selfview: error: " << e.what() << "\n";
+    return 2;
+  }
   try {
     if (eval->parsed()) return run_evaluate(scenario, mode, json_out, trials, seed, sigma, quiet);
     if (render->parsed()) return run_render(ra);
