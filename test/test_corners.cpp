@@ -1,11 +1,13 @@
 // Fingertip corner extraction on rendered images (image front-end issue).
 // The issue's accuracy target (rms <= 0.05 px, nothing visible off by more
-// than 0.5 px): on-line frames are at about it (0.045-0.054 px rms, worst
-// 0.14 px); in the PCC image it is not met (0.10 px rms, worst 0.55 px). The
+// than 0.5 px): on-line frames are at about it (0.048-0.053 px rms, worst
+// 0.2 px); in the PCC image the worst case is met (0.19 px) but the rms is
+// not (0.058 px, with 5% of the corners refused as too uncertain). The
 // accuracy tests guard the level measured now (README, "Image front-end",
 // `selfview evaluate --mode corners`) so it cannot silently regress.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -93,13 +95,49 @@ TEST(Corners, OnlineFramesAccuracyRegressionGuard) {
   EXPECT_LT(stale.worst, 0.5);
 }
 
-TEST(Corners, PccFramesInventNoCorner) {
-  // Discs beside the fingertips make the PCC image harder; its rms (0.10 px)
-  // is not asserted here because it misses the target (README: open).
+TEST(Corners, PccFramesAccuracyRegressionGuard) {
+  // Discs beside the fingertips make the PCC image harder: edge points with
+  // a disc rim in their flanks are left out, and a corner whose evidence is
+  // then too thin is refused rather than guessed.
   const Errors exact = measure(false, false, 12, 22);
   EXPECT_EQ(exact.false_visible, 0);
-  EXPECT_GE(exact.n, 60);
-  EXPECT_LT(exact.worst, 1.0);
+  EXPECT_GE(exact.n, 62);         // of 72; 66-68 found at this seed
+  EXPECT_LT(exact.rms(), 0.07);   // 0.058 px over 40 frames; the target 0.05 is not met
+  EXPECT_LT(exact.worst, 0.5);    // the issue's limit
+}
+
+TEST(Corners, PredictedUncertaintyFollowsTheError) {
+  // CornerQuality::std_px comes from the two edge fits' scatter. It must
+  // grow with the real error: the half of the corners predicted worse has
+  // the larger rms error, and the normalised error stays within a small
+  // factor of 1 (it omits edge biases, so it is somewhat optimistic).
+  const SelfViewSimulator sim(paper());
+  std::mt19937_64 rng(23);
+  struct Sample { double std_px, err2, z2; };
+  std::vector<Sample> v;
+  for (int i = 0; i < 10; ++i) {
+    const Shot shot = sim.random_pcc_shot(rng, sim.draw_disturbance(size_t(i % 2), rng));
+    const Frame f = sim.render(shot);
+    const auto obs = extract_corners(f.image, paper().camera, corner_models(paper(), shot.cam_from_gripper),
+                                     shot.cam_from_gripper);
+    for (size_t k = 0; k < obs.size(); ++k) {
+      if (!obs[k].visible || !f.truth.corners[k].visible) continue;
+      const Eigen::Vector2d e = obs[k].px - f.truth.corners[k].px;
+      ASSERT_GT(obs[k].quality.std_px, 0.0);
+      EXPECT_LE(obs[k].quality.std_px, CornerOptions{}.max_std_px);
+      v.push_back({obs[k].quality.std_px, e.squaredNorm(), e.dot(obs[k].quality.covariance_px2.inverse() * e)});
+    }
+  }
+  ASSERT_GE(v.size(), 50u);
+  std::sort(v.begin(), v.end(), [](const Sample& a, const Sample& b) { return a.std_px < b.std_px; });
+  double lo = 0.0, hi = 0.0, z2 = 0.0;
+  const size_t h = v.size() / 2;
+  for (size_t i = 0; i < v.size(); ++i) (i < h ? lo : hi) += v[i].err2, z2 += v[i].z2;
+  EXPECT_GT(hi / double(v.size() - h), lo / double(h));
+  const double mean_z2_per_dof = z2 / double(v.size()) / 2.0;
+  std::printf("mean z^2 per degree of freedom: %.2f\n", mean_z2_per_dof);
+  EXPECT_GT(mean_z2_per_dof, 0.5);
+  EXPECT_LT(mean_z2_per_dof, 5.0);  // 2.5 measured: the errors are ~1.6x the predicted std
 }
 
 TEST(Corners, AnOccludedCornerIsNotInvented) {

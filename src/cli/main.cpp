@@ -187,7 +187,8 @@ int run_detect_corners(const std::string& scenario, const std::string& pose, con
                           {"angle_deg", q.angle_deg},
                           {"gradient", q.gradient},
                           {"offset_px", q.offset_px},
-                          {"search_radius_px", q.search_radius_px}}}};
+                          {"search_radius_px", q.search_radius_px},
+                          {"std_px", q.std_px}}}};
     if (!o.visible) c["reason"] = o.reason;
     j["corners"][o.name] = c;
     seen += o.visible;

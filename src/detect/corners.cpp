@@ -43,8 +43,12 @@ std::vector<CornerModel> corner_models(const Scenario& s, const Eigen::Isometry3
     std::vector<const Edge*> seen;
     for (const Edge& e : edges)
       if (e.seen) seen.push_back(&e);
-    if (seen.size() == 3) seen.erase(seen.begin() + 2);  // prefer the two on the contact plane
     CornerModel m;
+    if (seen.size() == 3) {  // prefer the two on the contact plane
+      m.has_side = true;
+      m.side_dir = seen[2]->dir;
+      seen.erase(seen.begin() + 2);
+    }
     m.name = g.name;
     m.in_gripper = p;
     for (size_t k = 0; k < 2; ++k) {
@@ -95,10 +99,23 @@ struct Line {
   int inliers = 0;
   double nearest_s = 0.0;      // the inlier nearest the corner
   double gradient = 0.0;
+  double spread2 = 0.0;        // sum of the inliers' squared positions along the line, about `point`
 };
+
+/// Variance of a fitted line's offset (along its normal) at `q`, from the
+/// inliers' scatter: sigma^2 (1/N + s^2 / sum s_i^2), with s along the line
+/// from the inliers' centroid and sigma^2 the residual variance (N - 2 dof).
+double offset_variance(const Line& l, const Eigen::Vector2d& q) {
+  const double n = l.inliers;
+  const double sigma2 = l.residual * l.residual * n / std::max(1.0, n - 2.0);
+  const double s = l.dir.dot(q - l.point);
+  return sigma2 * (1.0 / n + s * s / std::max(l.spread2, 1e-9));
+}
 
 /// Total least squares line through points, with two passes of robust
 /// (median-based) outlier rejection.
+constexpr double kMinInlierPx = 0.10, kInlierMads = 2.5;  // the robust fit's inlier band
+
 std::optional<Line> fit_line(const std::vector<EdgePoint>& pts, int min_points) {
   std::vector<char> use(pts.size(), 1);
   Line line;
@@ -123,7 +140,7 @@ std::optional<Line> fit_line(const std::vector<EdgePoint>& pts, int min_points) 
     for (size_t i = 0; i < pts.size(); ++i)
       if (use[i]) used.push_back(r[i]);
     std::nth_element(used.begin(), used.begin() + long(used.size() / 2), used.end());
-    const double thr = std::max(0.15, 3.0 * 1.4826 * used[used.size() / 2]);
+    const double thr = std::max(kMinInlierPx, kInlierMads * 1.4826 * used[used.size() / 2]);
     for (size_t i = 0; i < pts.size(); ++i) use[i] = r[i] <= thr;
   }
   const Eigen::Vector2d nrm(-line.dir.y(), line.dir.x());
@@ -136,6 +153,8 @@ std::optional<Line> fit_line(const std::vector<EdgePoint>& pts, int min_points) 
     g += pts[i].gradient;
     ++line.inliers;
     line.nearest_s = std::min(line.nearest_s, pts[i].s);
+    const double along = line.dir.dot(pts[i].q - line.point);
+    line.spread2 += along * along;
   }
   if (line.inliers < min_points) return std::nullopt;
   line.residual = std::sqrt(ss / line.inliers);
@@ -153,12 +172,19 @@ struct Peak {
   int line;
   EdgePoint p;
   double t;  // offset across the edge on its scan line (px)
+  double width = 0.0;  // standard deviation of the gradient profile about the peak (px)
 };
+
+// The flanks of an edge profile, checked for a clean step: from
+// max(kFlankInnerPx, kFlankWidths x the edge's blur width) for kFlankSpanPx.
+constexpr double kFlankInnerPx = 2.5, kFlankSpanPx = 1.0, kFlankWidths = 2.5;
 
 template <typename Window>
 std::vector<Peak> scan_edge(const cv::Mat& img, const CameraModel& cam, const Eigen::Vector2d& centre,
                             const Eigen::Vector2d& d, double near, double far, double step,
-                            const CornerOptions& o, double kStep, Window window, int* scanned) {
+                            const CornerOptions& o, double kStep, Window window, int* scanned,
+                            double flank_inner = kFlankInnerPx) {
+  const double flank_outer = flank_inner + kFlankSpanPx;
   const Eigen::Vector2d n(-d.y(), d.x());
   std::vector<Peak> peaks;
   std::vector<float> prof, grad;
@@ -168,7 +194,8 @@ std::vector<Peak> scan_edge(const cv::Mat& img, const CameraModel& cam, const Ei
     double lo, hi;
     window(s, &lo, &hi);
     if (!(hi - lo >= 2.0)) continue;
-    const double a = lo - 2.5, b = hi + 2.5;  // room for the centroid window
+    // Room for the centroid window and the flank check beyond it.
+    const double a = lo - flank_outer, b = hi + flank_outer;
     const int ns = int((b - a) / kStep) + 1;
     prof.resize(size_t(ns));
     grad.assign(size_t(ns), 0.0f);
@@ -192,15 +219,28 @@ std::vector<Peak> scan_edge(const cv::Mat& img, const CameraModel& cam, const Ei
       // Centroid of the gradient magnitude over +-2 px about the peak, above
       // the window's floor: unbiased for a symmetric blur.
       const int i0 = std::max(1, i - w), i1 = std::min(ns - 2, i + w);
+      // A clean step is flat beyond the blur on both sides; a disc rim, a
+      // shadow or texture within the flanks would pull the centroid.
+      const int f0 = int(flank_inner / kStep + 0.5), f1 = int(flank_outer / kStep);
+      bool clean = true;
+      for (int j = f0; j <= f1 && clean; ++j)
+        clean = (i - j < 1 || grad[size_t(i - j)] < o.max_flank_ratio * g) &&
+                (i + j > ns - 2 || grad[size_t(i + j)] < o.max_flank_ratio * g);
+      if (!clean && kStep < 1.0) continue;  // the fine pass only: the coarse one just finds the edge
       float floor_g = g;
       for (int j = i0; j <= i1; ++j) floor_g = std::min(floor_g, grad[size_t(j)]);
-      double sw = 0.0, st = 0.0;
+      double sw = 0.0, st = 0.0, st2 = 0.0;
       for (int j = i0; j <= i1; ++j) {
-        const double wgt = grad[size_t(j)] - floor_g;
+        const double wgt = grad[size_t(j)] - floor_g, tj = a + j * kStep;
         sw += wgt;
-        st += wgt * (a + j * kStep);
+        st += wgt * tj;
+        st2 += wgt * tj * tj;
       }
-      if (sw > 0.0) line_peaks.push_back({line, {s, to_ideal(cam, base + (st / sw) * n), double(g)}, a + i * kStep});
+      if (sw > 0.0) {
+        const double tc = st / sw;
+        line_peaks.push_back({line, {s, to_ideal(cam, base + tc * n), double(g)}, a + i * kStep,
+                              std::sqrt(std::max(0.0, st2 / sw - tc * tc))});
+      }
     }
     // A peak with another strong one within 3 px cannot be located cleanly
     // (a disc rim beside the finger's edge): leave this scan line's pair out.
@@ -209,7 +249,7 @@ std::vector<Peak> scan_edge(const cv::Mat& img, const CameraModel& cam, const Ei
       for (size_t j = 0; j < line_peaks.size() && isolated; ++j)
         isolated = j == i || std::abs(line_peaks[j].t - line_peaks[i].t) > 3.0 ||
                    line_peaks[j].p.gradient < 0.3 * line_peaks[i].p.gradient;
-      if (isolated) peaks.push_back({line_peaks[i].line, line_peaks[i].p, line_peaks[i].t});
+      if (isolated) peaks.push_back(line_peaks[i]);
     }
   }
   return peaks;
@@ -279,7 +319,8 @@ struct Attempt {
 /// One extraction of a corner near `centre` with predicted image edge
 /// directions `dir` (unit, pixels) and lengths `len_px`.
 Attempt attempt(const cv::Mat& img, const CameraModel& cam, const Eigen::Vector2d& centre,
-                const Eigen::Vector2d dir[2], const double len_px[2], double radius, const CornerOptions& o) {
+                const Eigen::Vector2d dir[2], const double len_px[2], const std::optional<Eigen::Vector2d>& side,
+                double radius, const CornerOptions& o) {
   Attempt at;
   at.q.search_radius_px = radius;
   const double cosang = std::clamp(dir[0].dot(dir[1]), -1.0, 1.0);
@@ -295,7 +336,14 @@ Attempt attempt(const cv::Mat& img, const CameraModel& cam, const Eigen::Vector2
     const double far = std::min(o.far_px, len_px[k] - 2.0);
     // At an acute corner the other edge runs close beside this one: scan only
     // where it is at least 3.5 px away, outside the blur and centroid window.
-    const double near = acute ? std::max(o.near_px, 3.5 / std::max(tanang, 1e-3)) : o.near_px;
+    double near = acute ? std::max(o.near_px, 3.5 / std::max(tanang, 1e-3)) : o.near_px;
+    // Likewise the third box edge, where it leaves the corner at a small
+    // angle to this one: its step must stay outside the profile's flanks.
+    if (side && side->dot(d) > 0.0) {
+      const double t = std::tan(std::acos(std::min(1.0, side->dot(d))));
+      const double clear = (kFlankInnerPx + kFlankSpanPx + 0.5) / std::max(t, 1e-3);
+      if (clear < 0.5 * (std::min(o.far_px, len_px[k] - 2.0))) near = std::max(near, clear);
+    }
     // The intersection amplifies an edge's error by 1/sin(angle): scan
     // proportionally more lines where the edges meet at a small angle.
     const double step = o.step_px * std::max(0.35, std::sqrt(1.0 - cosang * cosang));
@@ -305,10 +353,18 @@ Attempt attempt(const cv::Mat& img, const CameraModel& cam, const Eigen::Vector2
       *hi = other_side > 0 ? std::min(half, limit) : half;
     };
     int scanned = 0;
-    std::vector<EdgePoint> pts =
-        // Every other scan line is enough for the RANSAC hypothesis.
-        straight_edge(scan_edge(img, cam, centre, d, near, far, 2.0 * step, o, 1.0, wide, &scanned), d, 0.6,
-                      10.0 * M_PI / 180.0);
+    // Every other scan line is enough for the RANSAC hypothesis.
+    const std::vector<Peak> coarse = scan_edge(img, cam, centre, d, near, far, 2.0 * step, o, 1.0, wide, &scanned);
+    std::vector<EdgePoint> pts = straight_edge(coarse, d, 0.6, 10.0 * M_PI / 180.0);
+    // The flanks of a clean step lie beyond the blur: scale them with the
+    // edge's typical profile width (a blurrier camera, a wider clean zone).
+    double flank_inner = kFlankInnerPx;
+    if (!coarse.empty()) {
+      std::vector<double> widths;
+      for (const Peak& p : coarse) widths.push_back(p.width);
+      std::nth_element(widths.begin(), widths.begin() + long(widths.size() / 2), widths.end());
+      flank_inner = std::max(kFlankInnerPx, kFlankWidths * widths[widths.size() / 2]);
+    }
     // Second pass: the strongest peak within +-1.5 px of the RANSAC line on
     // each scan line, for the robust least-squares fit below.
     if (const auto first = fit_line(pts, 2)) {
@@ -324,7 +380,8 @@ Attempt attempt(const cv::Mat& img, const CameraModel& cam, const Eigen::Vector2
         *hi = std::min(whi, off + 1.5);
       };
       scanned = 0;
-      const std::vector<Peak> close = scan_edge(img, cam, centre, d, near, far, step, o, 0.5, narrow, &scanned);
+      const std::vector<Peak> close =
+          scan_edge(img, cam, centre, d, near, far, step, o, 0.5, narrow, &scanned, flank_inner);
       pts.clear();
       for (size_t i = 0; i < close.size();) {
         size_t j = i, arg = i;
@@ -366,6 +423,10 @@ Attempt attempt(const cv::Mat& img, const CameraModel& cam, const Eigen::Vector2
       return at;
     }
   }
+  for (int k = 0; k < 2; ++k) {
+    at.q.edge_point[k] = lines[k].point;
+    at.q.edge_dir[k] = lines[k].dir;
+  }
   at.q.angle_deg = std::acos(std::min(1.0, std::abs(lines[0].dir.dot(lines[1].dir)))) * 180.0 / M_PI;
   at.q.gradient = 0.5 * (lines[0].gradient + lines[1].gradient);
   if (at.q.angle_deg < o.min_angle_deg) {
@@ -376,10 +437,26 @@ Attempt attempt(const cv::Mat& img, const CameraModel& cam, const Eigen::Vector2
   Eigen::Matrix2d A;
   A << lines[0].dir, -lines[1].dir;
   const Eigen::Vector2d ab = A.partialPivLu().solve(lines[1].point - lines[0].point);
-  const auto px = from_ideal(cam, lines[0].point + ab(0) * lines[0].dir);
+  const Eigen::Vector2d corner_ideal = lines[0].point + ab(0) * lines[0].dir;
+  const auto px = from_ideal(cam, corner_ideal);
   if (!px || !cam.in_image(*px)) {
     at.reason = "intersection outside the image";
     return at;
+  }
+  // Covariance of the intersection: the edges' offset errors e_k along their
+  // normals n_k move it by N^-1 e, N = [n_0^T; n_1^T]. (Ideal and distorted
+  // pixels differ by well under 1% in scale here; the ideal figure is kept.)
+  {
+    Eigen::Matrix2d N;
+    N << -lines[0].dir.y(), lines[0].dir.x(), -lines[1].dir.y(), lines[1].dir.x();
+    const Eigen::Matrix2d Ni = N.inverse();
+    const Eigen::Vector2d v(offset_variance(lines[0], corner_ideal), offset_variance(lines[1], corner_ideal));
+    at.q.covariance_px2 = Ni * v.asDiagonal() * Ni.transpose();
+    at.q.std_px = std::sqrt(Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(at.q.covariance_px2).eigenvalues()(1));
+    if (!(at.q.std_px <= o.max_std_px)) {
+      at.reason = "too uncertain (std " + std::to_string(at.q.std_px) + " px)";
+      return at;
+    }
   }
   at.q.offset_px = (*px - centre).norm();
   if (at.q.offset_px > radius + 2.0) {
@@ -398,10 +475,15 @@ void check_image(const cv::Mat& gray) {
 
 /// Predicted image directions and lengths of a model's edges.
 bool predict(const CameraModel& cam, const CornerModel& m, const Eigen::Isometry3d& T, Eigen::Vector2d* c,
-             Eigen::Vector2d dir[2], double len_px[2]) {
+             Eigen::Vector2d dir[2], double len_px[2], std::optional<Eigen::Vector2d>* side) {
   const auto p = project(cam, T * m.in_gripper);
   if (!p) return false;
   *c = *p;
+  side->reset();
+  if (m.has_side) {
+    const auto q = project(cam, T * (m.in_gripper + 0.003 * m.side_dir));
+    if (q && (*q - *p).norm() > 1e-6) *side = (*q - *p).normalized();
+  }
   for (int k = 0; k < 2; ++k) {
     if (!(m.edge_len_m[k] > 0.0)) return false;
     const double step = std::min(m.edge_len_m[k], 0.005);
@@ -436,14 +518,15 @@ CornerObservation observe(const cv::Mat& img, const CameraModel& cam, const Corn
   obs.name = m.name;
   Eigen::Vector2d c, dir[2];
   double len[2];
-  if (!predict(cam, m, T, &c, dir, len)) {
+  std::optional<Eigen::Vector2d> side;
+  if (!predict(cam, m, T, &c, dir, len, &side)) {
     obs.reason = "not observable from the predicted pose (edges hidden or behind the camera)";
     return obs;
   }
-  Attempt best = attempt(img, cam, c, dir, len, o.search_radius_px, o);
+  Attempt best = attempt(img, cam, c, dir, len, side, o.search_radius_px, o);
   for (size_t w = 0; !best.ok && w < o.widen_px.size(); ++w) {
     for (const Eigen::Vector2d& cand : candidates(img, c, o.widen_px[w], 16)) {
-      const Attempt a = attempt(img, cam, cand, dir, len, o.search_radius_px, o);
+      const Attempt a = attempt(img, cam, cand, dir, len, side, o.search_radius_px, o);
       if (a.ok && (!best.ok || a.q.residual_px[0] + a.q.residual_px[1] < best.q.residual_px[0] + best.q.residual_px[1]))
         best = a;
     }
@@ -522,9 +605,10 @@ std::vector<CornerObservation> acquire_corners(const cv::Mat& gray, const Camera
   for (size_t mi = 0; mi < models.size(); ++mi) {
     Eigen::Vector2d c, dir[2];
     double len[2];
-    if (!predict(cam, models[mi], nominal, &c, dir, len)) continue;
+    std::optional<Eigen::Vector2d> side;
+    if (!predict(cam, models[mi], nominal, &c, dir, len, &side)) continue;
     for (const cv::Point2f& p : raw) {
-      const Attempt a = attempt(gray, cam, Eigen::Vector2d(p.x, p.y), dir, len, 3.0, options);
+      const Attempt a = attempt(gray, cam, Eigen::Vector2d(p.x, p.y), dir, len, side, 3.0, options);
       if (a.ok)
         picks[mi].push_back({a.px, (a.q.residual_px[0] + a.q.residual_px[1]) /
                                        std::sqrt(double(a.q.inliers[0] + a.q.inliers[1]))});

@@ -33,6 +33,10 @@ struct CornerModel {
   Eigen::Vector3d in_gripper = Eigen::Vector3d::Zero();
   Eigen::Vector3d edge_dir[2] = {Eigen::Vector3d::UnitX(), Eigen::Vector3d::UnitY()};
   double edge_len_m[2] = {0.0, 0.0};
+  /// The corner's third box edge when the camera sees it too (it leaves the
+  /// contact plane): not fitted, but kept out of the two edges' scans.
+  bool has_side = false;
+  Eigen::Vector3d side_dir = Eigen::Vector3d::UnitZ();
 };
 
 /// The corner models of a scenario's gripper points (which must be fingertip
@@ -50,9 +54,16 @@ struct CornerOptions {
   double step_px = 3.0;                ///< between scan lines
   double min_gradient = 6.0;           ///< grey levels per pixel at the edge
   int min_edge_points = 8;             ///< inliers per edge
-  double max_residual_px = 0.35;       ///< rms of an edge's inliers about its line
+  double max_residual_px = 0.15;       ///< rms of an edge's inliers about its line
+  /// An edge point is used only where the gradient 2.5-3.5 px either side
+  /// of it stays below this fraction of its peak (a clean step, nothing else
+  /// within reach of the centroid). 1 or more: off.
+  double max_flank_ratio = 0.25;
+  /// A corner whose predicted standard deviation (CornerQuality::std_px)
+  /// exceeds this is not reported: the evidence is too thin to be honest.
+  double max_std_px = 0.15;
   double min_angle_deg = 15.0;         ///< between the two edges
-  double support_px = 6.0;             ///< both edges must have inliers this close to the corner
+  double support_px = 10.0;            ///< both edges must have inliers this close to the corner
   double min_coverage = 0.6;           ///< inliers / scan lines inside the image, per edge
   double max_turn_deg = 6.0;           ///< fitted edge direction vs predicted
   /// With at least 5 corners found: fit one camera pose to them (iterated
@@ -69,6 +80,14 @@ struct CornerQuality {
   double gradient = 0.0;               ///< mean edge strength, grey levels per pixel
   double offset_px = 0.0;              ///< distance from the prediction
   double search_radius_px = 0.0;       ///< the search radius that found it
+  /// The two fitted edges in undistorted pixel coordinates (where they are
+  /// straight): a point on each and its unit direction.
+  Eigen::Vector2d edge_point[2] = {Eigen::Vector2d::Zero(), Eigen::Vector2d::Zero()};
+  Eigen::Vector2d edge_dir[2] = {Eigen::Vector2d::UnitX(), Eigen::Vector2d::UnitY()};
+  /// Covariance of the corner (pixels^2) predicted from the two edge fits'
+  /// scatter, and the standard deviation along its major axis.
+  Eigen::Matrix2d covariance_px2 = Eigen::Matrix2d::Zero();
+  double std_px = 0.0;
 };
 
 struct CornerObservation {
