@@ -1,8 +1,8 @@
 // Fingertip corner extraction on rendered images (image front-end issue).
 // The issue's accuracy target (rms <= 0.05 px, nothing visible off by more
-// than 0.5 px): on-line frames are at about it (0.048-0.053 px rms, worst
-// 0.2 px); in the PCC image the worst case is met (0.19 px) but the rms is
-// not (0.058 px, with 5% of the corners refused as too uncertain). The
+// than 0.5 px): on-line frames meet it (0.041-0.046 px rms, worst 0.16 px);
+// the PCC image meets the worst case (0.19 px) and is at the rms only within
+// the seeds' spread (0.049-0.053 px, 8% of its corners refused). The
 // accuracy tests guard the level measured now (README, "Image front-end",
 // `selfview evaluate --mode corners`) so it cannot silently regress.
 #include <gtest/gtest.h>
@@ -86,7 +86,7 @@ TEST(Corners, OnlineFramesAccuracyRegressionGuard) {
   const Errors exact = measure(true, false, 12, 21);
   EXPECT_EQ(exact.false_visible, 0);
   EXPECT_EQ(exact.missed, 0);
-  EXPECT_LT(exact.rms(), 0.06);   // at about the target 0.05: 0.045-0.054 px depending on the frames
+  EXPECT_LT(exact.rms(), 0.055);  // the target 0.05: 0.041-0.046 px depending on the frames
   EXPECT_LT(exact.worst, 0.5);    // the issue's limit holds on on-line frames
   // A prediction tens of pixels off is recovered by the widening search.
   const Errors stale = measure(true, true, 12, 21);
@@ -101,8 +101,8 @@ TEST(Corners, PccFramesAccuracyRegressionGuard) {
   // then too thin is refused rather than guessed.
   const Errors exact = measure(false, false, 12, 22);
   EXPECT_EQ(exact.false_visible, 0);
-  EXPECT_GE(exact.n, 62);         // of 72; 66-68 found at this seed
-  EXPECT_LT(exact.rms(), 0.07);   // 0.058 px over 40 frames; the target 0.05 is not met
+  EXPECT_GE(exact.n, 60);         // of 72
+  EXPECT_LT(exact.rms(), 0.065);  // 0.059 on these 12 frames, 0.049-0.053 px over 40; the target is 0.05
   EXPECT_LT(exact.worst, 0.5);    // the issue's limit
 }
 
@@ -137,7 +137,7 @@ TEST(Corners, PredictedUncertaintyFollowsTheError) {
   const double mean_z2_per_dof = z2 / double(v.size()) / 2.0;
   std::printf("mean z^2 per degree of freedom: %.2f\n", mean_z2_per_dof);
   EXPECT_GT(mean_z2_per_dof, 0.5);
-  EXPECT_LT(mean_z2_per_dof, 5.0);  // 2.5 measured: the errors are ~1.6x the predicted std
+  EXPECT_LT(mean_z2_per_dof, 4.0);  // 1.7 measured: the errors are ~1.3x the predicted std
 }
 
 TEST(Corners, AnOccludedCornerIsNotInvented) {

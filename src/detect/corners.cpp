@@ -178,10 +178,24 @@ struct Peak {
 // The flanks of an edge profile, checked for a clean step: from
 // max(kFlankInnerPx, kFlankWidths x the edge's blur width) for kFlankSpanPx.
 constexpr double kFlankInnerPx = 2.5, kFlankSpanPx = 1.0, kFlankWidths = 2.5;
+constexpr double kCentroidHalfPx = 2.5;  // the gradient centroid's half-window
+
+/// Where the scan lines go: every `step` near both ends of [near, far] and
+/// `middle` times sparser in between. A line fit's offset at the corner (an
+/// end) is best determined by points at both ends; the middle mostly shows
+/// that the edge is unbroken.
+struct ScanPattern {
+  double near, far, step, middle = 1.0;
+  double next(double s) const {
+    const double zone = kEndZone * (far - near);
+    return s + (s < near + zone || s >= far - zone ? step : middle * step);
+  }
+  static constexpr double kEndZone = 0.3;
+};
 
 template <typename Window>
 std::vector<Peak> scan_edge(const cv::Mat& img, const CameraModel& cam, const Eigen::Vector2d& centre,
-                            const Eigen::Vector2d& d, double near, double far, double step,
+                            const Eigen::Vector2d& d, const ScanPattern& pattern,
                             const CornerOptions& o, double kStep, Window window, int* scanned,
                             double flank_inner = kFlankInnerPx) {
   const double flank_outer = flank_inner + kFlankSpanPx;
@@ -189,7 +203,7 @@ std::vector<Peak> scan_edge(const cv::Mat& img, const CameraModel& cam, const Ei
   std::vector<Peak> peaks;
   std::vector<float> prof, grad;
   int line = 0;
-  for (double s = near; s <= far; s += step, ++line) {
+  for (double s = pattern.near; s <= pattern.far; s = pattern.next(s), ++line) {
     ++*scanned;
     double lo, hi;
     window(s, &lo, &hi);
@@ -211,7 +225,7 @@ std::vector<Peak> scan_edge(const cv::Mat& img, const CameraModel& cam, const Ei
     std::vector<Peak> line_peaks;
     for (int i = 1; i + 1 < ns; ++i)
       grad[size_t(i)] = std::abs(prof[size_t(i + 1)] - prof[size_t(i - 1)]) / float(2.0 * kStep);
-    const int w = std::max(1, int(2.0 / kStep + 0.5));
+    const int w = std::max(1, int(kCentroidHalfPx / kStep + 0.5));
     for (int i = 2; i + 2 < ns; ++i) {
       const double t = a + i * kStep;
       const float g = grad[size_t(i)];
@@ -354,7 +368,9 @@ Attempt attempt(const cv::Mat& img, const CameraModel& cam, const Eigen::Vector2
     };
     int scanned = 0;
     // Every other scan line is enough for the RANSAC hypothesis.
-    const std::vector<Peak> coarse = scan_edge(img, cam, centre, d, near, far, 2.0 * step, o, 1.0, wide, &scanned);
+    const std::vector<Peak> coarse =
+        scan_edge(img, cam, centre, d, ScanPattern{near, far, 2.0 * step}, o, 1.0, wide, &scanned);
+    const ScanPattern fine{near, far, step, o.middle_step_factor};
     std::vector<EdgePoint> pts = straight_edge(coarse, d, 0.6, 10.0 * M_PI / 180.0);
     // The flanks of a clean step lie beyond the blur: scale them with the
     // edge's typical profile width (a blurrier camera, a wider clean zone).
@@ -381,7 +397,7 @@ Attempt attempt(const cv::Mat& img, const CameraModel& cam, const Eigen::Vector2
       };
       scanned = 0;
       const std::vector<Peak> close =
-          scan_edge(img, cam, centre, d, near, far, step, o, 0.5, narrow, &scanned, flank_inner);
+          scan_edge(img, cam, centre, d, fine, o, 0.5, narrow, &scanned, flank_inner);
       pts.clear();
       for (size_t i = 0; i < close.size();) {
         size_t j = i, arg = i;
@@ -393,7 +409,7 @@ Attempt attempt(const cv::Mat& img, const CameraModel& cam, const Eigen::Vector2
     }
     at.q.scanned[k] = scanned;
     int in_image = 0;  // scan lines fully inside the image
-    for (double s = near; s <= far; s += step) {
+    for (double s = near; s <= far; s = fine.next(s)) {
       const Eigen::Vector2d b = centre + s * d;
       in_image += cam.in_image(b + (half + 3.0) * n) && cam.in_image(b - (half + 3.0) * n);
     }

@@ -50,11 +50,15 @@ struct CornerOptions {
   double search_radius_px = 6.0;       ///< first search: the prediction is this good
   std::vector<double> widen_px = {24.0, 64.0};  ///< then candidates within these radii
   double near_px = 3.0;                ///< first scan line this far from the corner (blur)
-  double far_px = 90.0;                ///< last scan line (or the edge's end, if nearer)
+  double far_px = 130.0;               ///< last scan line (or the edge's end, if nearer)
   double step_px = 3.0;                ///< between scan lines
+  /// Scan lines are `step_px` apart in the 30% of the edge next to the corner
+  /// and the 30% at its far end, this many times sparser in between: the
+  /// corner's offset is best pinned by points at both ends of the fit.
+  double middle_step_factor = 1.0;
   double min_gradient = 6.0;           ///< grey levels per pixel at the edge
   int min_edge_points = 8;             ///< inliers per edge
-  double max_residual_px = 0.15;       ///< rms of an edge's inliers about its line
+  double max_residual_px = 0.20;       ///< rms of an edge's inliers about its line
   /// An edge point is used only where the gradient 2.5-3.5 px either side
   /// of it stays below this fraction of its peak (a clean step, nothing else
   /// within reach of the centroid). 1 or more: off.
