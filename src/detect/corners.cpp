@@ -76,6 +76,15 @@ inline std::optional<float> sample(const cv::Mat& img, double u, double v) {
   return (1 - b) * ((1 - a) * r0[0] + a * r0[1]) + b * ((1 - a) * r1[0] + a * r1[1]);
 }
 
+/// The same for a point known to be inside.
+inline float sample_inside(const cv::Mat& img, double u, double v) {
+  const int x = int(u), y = int(v);
+  const float a = float(u - x), b = float(v - y);
+  const std::uint8_t* r0 = img.ptr<std::uint8_t>(y) + x;
+  const std::uint8_t* r1 = r0 + img.step[0];
+  return (1 - b) * ((1 - a) * r0[0] + a * r0[1]) + b * ((1 - a) * r1[0] + a * r1[1]);
+}
+
 /// Undistorted pixel coordinates (straight lines stay straight) and back.
 inline Eigen::Vector2d to_ideal(const CameraModel& cam, const Eigen::Vector2d& px) {
   const Eigen::Vector2d xu = undistort_normalised(cam.kdu, pixel_to_normalised(cam, px));
@@ -179,6 +188,9 @@ struct Peak {
 // max(kFlankInnerPx, kFlankWidths x the edge's blur width) for kFlankSpanPx.
 constexpr double kFlankInnerPx = 2.5, kFlankSpanPx = 1.0, kFlankWidths = 2.5;
 constexpr double kCentroidHalfPx = 2.5;  // the gradient centroid's half-window
+// The coarse pass finds the edge's line near the corner; the fine pass then
+// follows that line to the far end.
+constexpr double kCoarseSpanPx = 90.0;
 
 /// Where the scan lines go: every `step` near both ends of [near, far] and
 /// `middle` times sparser in between. A line fit's offset at the corner (an
@@ -202,6 +214,7 @@ std::vector<Peak> scan_edge(const cv::Mat& img, const CameraModel& cam, const Ei
   const Eigen::Vector2d n(-d.y(), d.x());
   std::vector<Peak> peaks;
   std::vector<float> prof, grad;
+  std::vector<Peak> line_peaks;
   int line = 0;
   for (double s = pattern.near; s <= pattern.far; s = pattern.next(s), ++line) {
     ++*scanned;
@@ -214,15 +227,14 @@ std::vector<Peak> scan_edge(const cv::Mat& img, const CameraModel& cam, const Ei
     prof.resize(size_t(ns));
     grad.assign(size_t(ns), 0.0f);
     const Eigen::Vector2d base = centre + s * d;
-    bool inside = true;
-    for (int i = 0; i < ns && inside; ++i) {
+    // The scan line is straight: both ends inside means every sample is.
+    const Eigen::Vector2d p0 = base + a * n, p1 = base + (a + (ns - 1) * kStep) * n;
+    if (!sample(img, p0.x(), p0.y()) || !sample(img, p1.x(), p1.y())) continue;
+    for (int i = 0; i < ns; ++i) {
       const double t = a + i * kStep;
-      const auto v = sample(img, base.x() + t * n.x(), base.y() + t * n.y());
-      if (!v) inside = false;
-      else prof[size_t(i)] = *v;
+      prof[size_t(i)] = sample_inside(img, base.x() + t * n.x(), base.y() + t * n.y());
     }
-    if (!inside) continue;
-    std::vector<Peak> line_peaks;
+    line_peaks.clear();
     for (int i = 1; i + 1 < ns; ++i)
       grad[size_t(i)] = std::abs(prof[size_t(i + 1)] - prof[size_t(i - 1)]) / float(2.0 * kStep);
     const int w = std::max(1, int(kCentroidHalfPx / kStep + 0.5));
@@ -369,7 +381,8 @@ Attempt attempt(const cv::Mat& img, const CameraModel& cam, const Eigen::Vector2
     int scanned = 0;
     // Every other scan line is enough for the RANSAC hypothesis.
     const std::vector<Peak> coarse =
-        scan_edge(img, cam, centre, d, ScanPattern{near, far, 2.0 * step}, o, 1.0, wide, &scanned);
+        scan_edge(img, cam, centre, d, ScanPattern{near, std::min(far, near + kCoarseSpanPx), 2.0 * step}, o, 1.0,
+                  wide, &scanned);
     const ScanPattern fine{near, far, step, o.middle_step_factor};
     std::vector<EdgePoint> pts = straight_edge(coarse, d, 0.6, 10.0 * M_PI / 180.0);
     // The flanks of a clean step lie beyond the blur: scale them with the
