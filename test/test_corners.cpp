@@ -17,6 +17,7 @@
 #include <nlohmann/json.hpp>
 
 #include "selfview/detect/corners.h"
+#include "selfview/detect/evaluate_corners.h"
 #include "selfview/sim/self_viewing.h"
 #include "paper_scenario.h"
 
@@ -274,4 +275,29 @@ TEST(Cli, DetectPlateAndCornersWriteJson) {
   EXPECT_NE(run("detect plate --pattern circles:8x8:0.01 " + (dir / "bad.png").string()), 0);
   std::ofstream(dir / "pose.json") << "[[2,0,0,0],[0,1,0,0],[0,0,1,0.1],[0,0,0,1]]";
   EXPECT_NE(run("detect corners --scenario " + scen + " --cam-from-gripper " + (dir / "pose.json").string() + " " + img), 0);
+}
+
+TEST(CornerEvaluation, ReportsCornersAndDiscsAgainstTheTruth) {
+  CornerEvaluationOptions o;
+  o.frames = 3;
+  o.seed = 31;
+  o.degradation = false;
+  const CornerEvaluation ev = evaluate_corners(paper(), o);
+  ASSERT_EQ(ev.rows.size(), 5u);
+  ASSERT_EQ(ev.disc_rows.size(), 2u);
+  for (const CornerStats& r : ev.rows) {
+    EXPECT_EQ(r.frames, 3) << r.label;
+    EXPECT_EQ(r.invented, 0) << r.label;
+    EXPECT_GT(r.found, 0) << r.label;
+    EXPECT_LT(r.worst_px, 0.5) << r.label;
+  }
+  for (const CornerStats& r : ev.disc_rows) {
+    EXPECT_EQ(r.invented, 0) << r.label;              // a disc with a hidden rim is never reported
+    EXPECT_GE(r.found, 0.9 * r.truth_visible) << r.label;
+    EXPECT_LT(r.rms_px, 0.03) << r.label;             // the disc target
+  }
+  const nlohmann::json j = to_json(ev);
+  EXPECT_EQ(j["discs"].size(), 2u);
+  EXPECT_EQ(j["corners"].size(), 5u);
+  EXPECT_NE(format_table(ev).find("disc centres"), std::string::npos);
 }

@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "selfview/detect/corners.h"
+#include "selfview/detect/plate.h"
 #include "selfview/sim/self_viewing.h"
 
 namespace selfview::detect {
@@ -49,6 +50,42 @@ CornerStats run(const Scenario& s, const std::string& label, bool online, Predic
   return st;
 }
 
+CornerStats run_discs(const Scenario& s, const std::string& label, bool pcc, int frames, std::uint64_t seed) {
+  const sim::SelfViewSimulator sim(s);
+  std::mt19937_64 rng(seed);
+  char spec[128];
+  std::snprintf(spec, sizeof spec, "circles:%dx%d:%.17g:%.17g", s.plate.cols, s.plate.rows, s.plate.pitch_m,
+                s.plate.disc_diameter_m);
+  const PlatePattern pattern = PlatePattern::parse(spec);
+  CornerStats st;
+  st.label = label;
+  double sq = 0.0;
+  for (int i = 0; i < frames; ++i) {
+    const sim::Shot shot = pcc ? sim.random_pcc_shot(rng, sim.draw_disturbance(size_t(i) % s.cases.size(), rng))
+                               : sim.random_plate_shot(rng);
+    const sim::Frame f = sim.render(shot);
+    const PlateDetection d = detect_plate(f.image, pattern, PlateDetectOptions{}, &s.camera);
+    ++st.frames;
+    for (const sim::DiscTruth& t : f.truth.discs) st.truth_visible += t.visible;
+    for (const PlatePoint& p : d.points) {
+      // The truth disc this detection is of: the nearest projected centre.
+      const sim::DiscTruth* best = nullptr;
+      for (const sim::DiscTruth& t : f.truth.discs)
+        if (!best || (t.px - p.px).squaredNorm() < (best->px - p.px).squaredNorm()) best = &t;
+      if (!best || !best->visible) {
+        ++st.invented;
+        continue;
+      }
+      const double e = (p.px - best->px).norm();
+      sq += e * e;
+      st.worst_px = std::max(st.worst_px, e);
+      ++st.found;
+    }
+  }
+  st.rms_px = st.found ? std::sqrt(sq / st.found) : 0.0;
+  return st;
+}
+
 }  // namespace
 
 CornerEvaluation evaluate_corners(const Scenario& s, const CornerEvaluationOptions& o) {
@@ -59,7 +96,23 @@ CornerEvaluation evaluate_corners(const Scenario& s, const CornerEvaluationOptio
   ev.rows.push_back(run(s, "on-line, acquisition", true, Prediction::kAcquire, n, o.seed));
   ev.rows.push_back(run(s, "PCC, true pose", false, Prediction::kTrue, n, o.seed + 1));
   ev.rows.push_back(run(s, "PCC, acquisition", false, Prediction::kAcquire, n, o.seed + 1));
+  ev.disc_rows.push_back(run_discs(s, "plate view", false, n, o.seed + 5));
+  ev.disc_rows.push_back(run_discs(s, "PCC view (fingers on it)", true, n, o.seed + 6));
   if (!o.degradation) return ev;
+  for (double sigma : {1.0, 1.5}) {
+    Scenario v = s;
+    v.imaging.psf_sigma_px = sigma;
+    char label[64];
+    std::snprintf(label, sizeof label, "plate view, PSF %.1f px", sigma);
+    ev.disc_rows.push_back(run_discs(v, label, false, n, o.seed + 5));
+  }
+  for (double read : {4.0, 8.0}) {
+    Scenario v = s;
+    v.imaging.read_noise_grey = read;
+    char label[64];
+    std::snprintf(label, sizeof label, "plate view, read noise %.0f", read);
+    ev.disc_rows.push_back(run_discs(v, label, false, n, o.seed + 5));
+  }
   for (double sigma : {0.5, 1.0, 1.5}) {
     Scenario v = s;
     v.imaging.psf_sigma_px = sigma;
@@ -88,7 +141,11 @@ nlohmann::json to_json(const CornerEvaluation& e) {
   for (const auto& r : e.rows)
     j.push_back({{"label", r.label}, {"frames", r.frames}, {"truth_visible", r.truth_visible}, {"found", r.found},
                  {"invented", r.invented}, {"rms_px", r.rms_px}, {"worst_px", r.worst_px}});
-  return {{"corners", j}};
+  nlohmann::json d = nlohmann::json::array();
+  for (const auto& r : e.disc_rows)
+    d.push_back({{"label", r.label}, {"frames", r.frames}, {"truth_visible", r.truth_visible}, {"found", r.found},
+                 {"invented", r.invented}, {"rms_px", r.rms_px}, {"worst_px", r.worst_px}});
+  return {{"corners", j}, {"discs", d}};
 }
 
 std::string format_table(const CornerEvaluation& e) {
@@ -97,10 +154,19 @@ std::string format_table(const CornerEvaluation& e) {
   std::snprintf(line, sizeof line, "%-28s %6s %8s %6s %8s %8s %8s\n", "fingertip corners", "frames", "visible",
                 "found", "invented", "rms px", "worst px");
   o << line;
-  for (const auto& r : e.rows) {
-    std::snprintf(line, sizeof line, "%-28s %6d %8d %6d %8d %8.3f %8.3f\n", r.label.c_str(), r.frames,
-                  r.truth_visible, r.found, r.invented, r.rms_px, r.worst_px);
+  auto rows = [&](const std::vector<CornerStats>& rs) {
+    for (const auto& r : rs) {
+      std::snprintf(line, sizeof line, "%-28s %6d %8d %6d %8d %8.3f %8.3f\n", r.label.c_str(), r.frames,
+                    r.truth_visible, r.found, r.invented, r.rms_px, r.worst_px);
+      o << line;
+    }
+  };
+  rows(e.rows);
+  if (!e.disc_rows.empty()) {
+    std::snprintf(line, sizeof line, "\n%-28s %6s %8s %6s %8s %8s %8s\n", "disc centres", "frames", "visible",
+                  "found", "invented", "rms px", "worst px");
     o << line;
+    rows(e.disc_rows);
   }
   return o.str();
 }

@@ -24,6 +24,10 @@ struct CornerStats {
 
 struct CornerEvaluation {
   std::vector<CornerStats> rows;
+  /// The plate's disc centres in the same terms: `truth_visible` discs whose
+  /// whole rim is seen, `found` detections of those, `invented` detections
+  /// of a disc the truth calls hidden (rim occluded or cut by the border).
+  std::vector<CornerStats> disc_rows;
 };
 
 struct CornerEvaluationOptions {
@@ -35,7 +39,8 @@ struct CornerEvaluationOptions {
 /// Rows: on-line and PCC frames (both disturbance cases alternating) with
 /// the true pose and with the stale undisturbed mount as prediction, and
 /// acquisition; then on-line frames under more blur, more noise and an
-/// object that hides a corner.
+/// object that hides a corner. Disc rows: plate-only views, under more blur
+/// and noise, and PCC views (the fingers hide some discs and touch others).
 CornerEvaluation evaluate_corners(const Scenario& s, const CornerEvaluationOptions& options = {});
 
 nlohmann::json to_json(const CornerEvaluation& e);
