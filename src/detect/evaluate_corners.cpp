@@ -86,6 +86,26 @@ CornerStats run_discs(const Scenario& s, const std::string& label, bool pcc, int
   return st;
 }
 
+/// The scenario under more blur (PSF sigmas), then under more read noise,
+/// each with its row label.
+std::vector<std::pair<std::string, Scenario>> imaging_variants(const Scenario& s, const std::string& prefix,
+                                                               std::initializer_list<double> psf_px,
+                                                               std::initializer_list<double> read_noise) {
+  std::vector<std::pair<std::string, Scenario>> out;
+  char label[96];
+  for (double sigma : psf_px) {
+    std::snprintf(label, sizeof label, "%s, PSF %.1f px", prefix.c_str(), sigma);
+    out.emplace_back(label, s);
+    out.back().second.imaging.psf_sigma_px = sigma;
+  }
+  for (double read : read_noise) {
+    std::snprintf(label, sizeof label, "%s, read noise %.0f", prefix.c_str(), read);
+    out.emplace_back(label, s);
+    out.back().second.imaging.read_noise_grey = read;
+  }
+  return out;
+}
+
 }  // namespace
 
 CornerEvaluation evaluate_corners(const Scenario& s, const CornerEvaluationOptions& o) {
@@ -99,34 +119,11 @@ CornerEvaluation evaluate_corners(const Scenario& s, const CornerEvaluationOptio
   ev.disc_rows.push_back(run_discs(s, "plate view", false, n, o.seed + 5));
   ev.disc_rows.push_back(run_discs(s, "PCC view (fingers on it)", true, n, o.seed + 6));
   if (!o.degradation) return ev;
-  for (double sigma : {1.0, 1.5}) {
-    Scenario v = s;
-    v.imaging.psf_sigma_px = sigma;
-    char label[64];
-    std::snprintf(label, sizeof label, "plate view, PSF %.1f px", sigma);
+  for (const auto& [label, v] : imaging_variants(s, "plate view", {1.0, 1.5}, {4.0, 8.0}))
     ev.disc_rows.push_back(run_discs(v, label, false, n, o.seed + 5));
-  }
-  for (double read : {4.0, 8.0}) {
-    Scenario v = s;
-    v.imaging.read_noise_grey = read;
-    char label[64];
-    std::snprintf(label, sizeof label, "plate view, read noise %.0f", read);
-    ev.disc_rows.push_back(run_discs(v, label, false, n, o.seed + 5));
-  }
-  for (double sigma : {0.5, 1.0, 1.5}) {
-    Scenario v = s;
-    v.imaging.psf_sigma_px = sigma;
-    char label[64];
-    std::snprintf(label, sizeof label, "on-line, PSF %.1f px", sigma);
-    ev.rows.push_back(run(v, label, true, Prediction::kTrue, n, o.seed + 2));
-  }
-  for (double read : {4.0, 8.0}) {
-    Scenario v = s;
-    v.imaging.read_noise_grey = read;
-    char label[64];
-    std::snprintf(label, sizeof label, "on-line, read noise %.0f", read);
-    ev.rows.push_back(run(v, label, true, Prediction::kTrue, n, o.seed + 3));
-  }
+  int k = 0;
+  for (const auto& [label, v] : imaging_variants(s, "on-line", {0.5, 1.0, 1.5}, {4.0, 8.0}))
+    ev.rows.push_back(run(v, label, true, Prediction::kTrue, n, o.seed + (k++ < 3 ? 2 : 3)));
   {
     Scenario v = s;  // a block standing in front of the inner right back corner
     v.scene.object_size_m << 0.01, 0.01, 0.03;
