@@ -39,7 +39,7 @@ find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
 if(SELFVIEW_ROS)
   catkin_package(
     INCLUDE_DIRS include
-    LIBRARIES selfview_core selfview_detect
+    LIBRARIES selfview_core selfview_detect selfview_calib
     CATKIN_DEPENDS roscpp
     DEPENDS EIGEN3 YAML_CPP OpenCV)
   message(STATUS "selfview: building as a catkin package")
@@ -122,6 +122,9 @@ if(SELFVIEW_BUILD_TESTS)
   add_dependencies(test_corners selfview)
   add_dependencies(test_evaluate selfview)
 endif()
+
+# Off-line calibration (issue #5): library selfview_calib, its commands and tests.
+include(cmake/calib.cmake)
 
 # --- benchmarks ----------------------------------------------------------------
 if(SELFVIEW_BUILD_BENCHMARKS)
