@@ -4,7 +4,9 @@ find_package(Ceres REQUIRED)
 find_package(VISP REQUIRED COMPONENTS visp_core visp_vision)
 
 add_library(selfview_calib
-  src/calib/files.cpp)
+  src/calib/files.cpp
+  src/calib/camera_calib.cpp
+  src/calib/hand_eye.cpp)
 target_link_libraries(selfview_calib PUBLIC selfview_detect PRIVATE Ceres::ceres ${VISP_LIBRARIES})
 target_include_directories(selfview_calib SYSTEM PRIVATE ${VISP_INCLUDE_DIRS})
 target_compile_options(selfview_calib PRIVATE ${SELFVIEW_WARNINGS})

@@ -12,7 +12,7 @@ JOBS=$(nproc 2>/dev/null || echo 2)
 # What the ROS-free core, its tests and benchmarks need.
 SELFVIEW_DEBS_CORE=(cmake make g++ pkg-config libeigen3-dev libyaml-cpp-dev nlohmann-json3-dev
   libcli11-dev libgtest-dev libgmock-dev libbenchmark-dev libopencv-dev ccache
-  libvisp-dev libceres-dev libv4l-dev)
+  libvisp-dev libceres-dev libv4l-dev opencv-doc)
 # What the catkin build of the package needs on top.
 SELFVIEW_DEBS_ROS=(catkin ros-core-dev python3-rostest librostest-dev python3-catkin-pkg
   python3-empy)

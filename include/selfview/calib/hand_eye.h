@@ -1,0 +1,105 @@
+// The off-line PCC hand-eye calibration from one image (issue #5, paper
+// section 3, eqs 5-10): the fingertips pressed flat on the disc plate.
+//
+//  1. detect the (occluded) plate; fix cam_from_plate from it with the
+//     camera known, or - the single-image mode, as the paper does - f and
+//     kappa with it (principal point and aspect ratio held);
+//  2. extract the fingertip corners (the front-end's extract_corners around
+//     the nominal mount, acquire_corners when that finds too few);
+//  3. sequential (the paper): back-project the corners to the plate plane
+//     (eq 8), infer their gripper coordinates from the fingertip rectangle
+//     when the gripper file does not give them, solve eq 10 in its exact
+//     constrained form (2D Procrustes, PccMethod::kProcrustes), compose eq 6;
+//  4. joint (beyond the paper): one Ceres problem over disc and corner
+//     observations with the plate pose and plate_from_gripper = (theta, sx,
+//     sy) of eq 7 as parameters - the PCC built into the parameterisation -
+//     (and f, kappa in the single-image mode; the rectangle's half sides when
+//     the gripper points are inferred), each observation weighted by its
+//     noise (discs: estimated from their residuals; corners: the measured
+//     corner noise), giving cam_from_gripper with its covariance.
+// The covariance of the sequential solve is propagated to first order from
+// the plate fit's covariance and the corner noise, for comparison.
+#pragma once
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <opencv2/core.hpp>
+
+#include "selfview/calib/files.h"
+#include "selfview/camera.h"
+#include "selfview/detect/corners.h"
+#include "selfview/detect/plate.h"
+#include "selfview/lie.h"
+#include "selfview/pcc.h"
+
+namespace selfview::calib {
+
+/// Any failure of the hand-eye calibration that is the input's fault (no
+/// plate, too few corners): the message says what and why.
+class HandEyeError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+struct HandEyeOptions {
+  /// Estimate f and kappa from the PCC image itself (principal point and
+  /// aspect ratio held at the given camera's), as the paper does.
+  bool single_image = false;
+  /// Standard deviation of a fingertip corner per image coordinate (pixels):
+  /// the corner extractor's measured accuracy in the PCC image.
+  double corner_sigma_px = 0.10;
+  double huber = 0.0;  ///< > 0: Huber loss on the whitened residuals (units of sigma)
+  detect::PlateDetectOptions plate;
+  detect::CornerOptions corners;
+  int min_corners = 2;
+};
+
+/// One estimate of cam_from_gripper with its first-order covariance.
+struct HandEyeEstimate {
+  Eigen::Isometry3d cam_from_gripper = Eigen::Isometry3d::Identity();
+  Eigen::Isometry3d cam_from_plate = Eigen::Isometry3d::Identity();
+  Eigen::Isometry3d plate_from_gripper = Eigen::Isometry3d::Identity();
+  CameraModel camera;
+  /// Left tangent [rotation; translation] in the camera frame (files.h).
+  Matrix6d covariance = Matrix6d::Zero();
+  Eigen::Matrix3d tcp_covariance_m2 = Eigen::Matrix3d::Zero();
+  double disc_rms_px = 0.0;    ///< sqrt(mean |r|^2) over the discs
+  double corner_rms_px = 0.0;  ///< sqrt(mean |r|^2) over the corners
+  double rms_px = 0.0;         ///< over both
+  /// Standard deviations of f and kappa when estimated (single-image mode), else 0.
+  double f_std_px = 0.0, kappa_std_px2 = 0.0;
+  std::vector<GripperPoint> gripper_points;  ///< as used (inferred coordinates when inferred)
+};
+
+struct HandEyeResult {
+  detect::PlateDetection plate;
+  std::vector<detect::CornerObservation> corners;  ///< all modelled corners (visible or not)
+  bool inferred_points = false;  ///< gripper coordinates from the fingertip rectangle
+  HandEyeEstimate sequential;    ///< the paper's eqs 8-10 after the plate calibration
+  HandEyeEstimate joint;         ///< the joint refinement
+  double disc_sigma_px = 0.0;    ///< disc noise used for the weights (estimated)
+  std::vector<Eigen::Vector2d> disc_residuals_px, corner_residuals_px;  ///< of the joint solve
+  std::vector<std::string> corner_names;  ///< of the corners used, in corner_residuals_px order
+};
+
+/// Runs the whole calibration on one 8-bit grey PCC image. Throws
+/// HandEyeError for an image without the plate or with fewer than
+/// `min_corners` fingertip corners (or, when inferring, without all four
+/// inner corners), std::invalid_argument for bad arguments.
+HandEyeResult calibrate_hand_eye(const cv::Mat& gray, const CameraModel& camera,
+                                 const detect::PlatePattern& pattern, const GripperFile& gripper,
+                                 const HandEyeOptions& options = {});
+
+/// TCP (gripper origin) covariance in the camera from the left-tangent
+/// covariance of cam_from_gripper: J C J^T, J = [-hat(t), I].
+Eigen::Matrix3d tcp_covariance(const Eigen::Isometry3d& cam_from_gripper, const Matrix6d& covariance);
+
+/// The hand_eye.yaml record of an estimate.
+HandEyeFile to_hand_eye_file(const HandEyeEstimate& e, const std::string& image, const std::string& method,
+                             bool include_camera);
+
+}  // namespace selfview::calib
