@@ -185,6 +185,7 @@ CameraFile load_camera_file(const std::string& path) {
       f.std[k] = s[k].non_negative();
     }
   }
+  if (top.has("covariance")) f.covariance = top["covariance"].covariance(5);
   if (top.has("per_view_rms_px")) {
     const Reader p = top["per_view_rms_px"];
     for (size_t i = 0; i < p.size(); ++i) f.per_view_rms_px.push_back(p.at(i).non_negative());
@@ -232,6 +233,10 @@ void save_camera_file(const std::string& path, const CameraFile& f) {
       check_finite(path, "std." + k, v);
       o << "  " << k << ": " << num(v) << "\n";
     }
+  }
+  if (f.covariance) {
+    if (!f.covariance->allFinite()) throw FileError(path + ": key 'covariance': refusing to write a non-finite value");
+    o << "covariance: " << matrix_rows(*f.covariance) << "   # 5x5 row-major, (fx fy cx cy kdu)\n";
   }
   if (!f.per_view_rms_px.empty()) {
     for (double v : f.per_view_rms_px) check_finite(path, "per_view_rms_px", v);

@@ -303,8 +303,9 @@ HandEyeResult calibrate_hand_eye(const cv::Mat& gray, const CameraModel& camera_
   }
 
   // 4. Joint refinement over discs and corners, PCC in the parameterisation.
-  {
-    Vector5d q = camera_params(cam);
+  // With full == false only the estimate (for the intrinsics' sensitivity).
+  auto run_joint = [&](const Vector5d& q_in, bool full) -> Eigen::Isometry3d {
+    Vector5d q = q_in;
     Vector6d pose = vec(cam_from_plate);
     const Eigen::Matrix3d Rpg = seq->plate_from_gripper.linear();
     Eigen::Vector3d g(std::atan2(Rpg(1, 0), Rpg(0, 0)), seq->plate_from_gripper.translation().x(),
@@ -353,6 +354,7 @@ HandEyeResult calibrate_hand_eye(const cv::Mat& gray, const CameraModel& camera_
     ceres::Solve(so, &problem, &summary);
     if (!summary.IsSolutionUsable()) throw HandEyeError("the joint refinement failed: " + summary.message);
     q(1) = aspect * q(0);
+    if (!full) return Eigen::Isometry3d(iso(pose) * planar_motion(std::cos(g(0)), std::sin(g(0)), g(1), g(2)));
 
     ceres::Covariance::Options cov_opt;
     cov_opt.algorithm_type = ceres::DENSE_SVD;
@@ -373,6 +375,7 @@ HandEyeResult calibrate_hand_eye(const cv::Mat& gray, const CameraModel& camera_
     cov.GetCovarianceMatrix(blocks, C.data());
 
     HandEyeEstimate& e = res.joint;
+    e = HandEyeEstimate();
     e.camera = camera_from(q, W, H);
     e.cam_from_plate = iso(pose);
     e.plate_from_gripper = planar_motion(std::cos(g(0)), std::sin(g(0)), g(1), g(2));
@@ -418,6 +421,46 @@ HandEyeResult calibrate_hand_eye(const cv::Mat& gray, const CameraModel& camera_
     std::vector<Eigen::Vector2d> all = res.disc_residuals_px;
     all.insert(all.end(), res.corner_residuals_px.begin(), res.corner_residuals_px.end());
     e.rms_px = rms(all);
+    return e.cam_from_gripper;
+  };
+  run_joint(camera_params(cam), true);
+
+  // 5. With the camera from camera.yaml (not re-estimated here), its own
+  // uncertainty: C += J_q C_q J_q^T, J_q by central differences of each
+  // whole solve (plate fit included) in the intrinsics.
+  if (!options.single_image && options.camera_covariance.diagonal().maxCoeff() > 0.0) {
+    const Vector5d q0 = camera_params(camera_in);
+    auto seq_of = [&](const Vector5d& q) {
+      CameraCalibOptions c2 = co;
+      c2.start = camera_from(q, W, H);
+      const CameraCalibResult p2 = calibrate_camera({view}, W, H, c2);
+      const auto s2 = solve_sequential(c2.start, p2.cam_from_plate[0], gpts, px, res.inferred_points, inner_used);
+      if (!s2) throw HandEyeError("the PCC solve is unstable in the camera's intrinsics");
+      return Eigen::Isometry3d(p2.cam_from_plate[0] * s2->plate_from_gripper);
+    };
+    const Eigen::Matrix<double, 5, 5>& Cq = options.camera_covariance;
+    const Vector5d step = Cq.diagonal().cwiseSqrt().cwiseMax(1e-12);
+    for (int which = 0; which < 2; ++which) {
+      HandEyeEstimate& e = which == 0 ? res.sequential : res.joint;
+      const Eigen::Isometry3d T0 = e.cam_from_gripper;
+      Eigen::Matrix<double, 6, 5> J = Eigen::Matrix<double, 6, 5>::Zero();
+      for (int k = 0; k < 5; ++k) {
+        if (!(Cq(k, k) > 0.0)) continue;
+        Vector5d qp = q0, qm = q0;
+        qp(k) += 0.5 * step(k);
+        qm(k) -= 0.5 * step(k);
+        const Eigen::Isometry3d Tp = which == 0 ? seq_of(qp) : run_joint(qp, false);
+        const Eigen::Isometry3d Tm = which == 0 ? seq_of(qm) : run_joint(qm, false);
+        J.col(k) = (motion_log(Tp * T0.inverse()) - motion_log(Tm * T0.inverse())) / step(k);
+      }
+      e.covariance += J * Cq * J.transpose();
+      e.f_std_px = std::sqrt(Cq(0, 0));
+      Eigen::Matrix<double, 1, 5> gk = Eigen::Matrix<double, 1, 5>::Zero();
+      gk(kFx) = -2.0 * q0(4) / (q0(0) * q0(0) * q0(0));
+      gk(kKdu) = 1.0 / (q0(0) * q0(0));
+      e.kappa_std_px2 = std::sqrt(std::max(0.0, double(gk * Cq * gk.transpose())));
+      e.tcp_covariance_m2 = tcp_covariance(e.cam_from_gripper, e.covariance);
+    }
   }
   return res;
 }

@@ -126,6 +126,7 @@ void run_calibrate_camera(const CameraArgs& a) {
   f.views = int(views.size());
   f.std = r.std;
   f.per_view_rms_px = r.per_view_rms_px;
+  f.covariance = r.intrinsics_covariance;
   f.fixed = r.fixed;
   f.pattern = a.pattern;
   f.source = "selfview calibrate-camera";
@@ -156,7 +157,7 @@ void run_calibrate_camera(const CameraArgs& a) {
 struct HandEyeArgs {
   std::string camera, plate, gripper, image, out, json_out, debug_image, method = "joint";
   bool single_image = false;
-  double corner_sigma = 0.10;
+  double corner_sigma = 0.07;
 };
 
 cv::Mat debug_image(const cv::Mat& grey, const calib::HandEyeResult& r, const calib::HandEyeEstimate& e) {
@@ -189,6 +190,7 @@ void run_calibrate_hand_eye(const HandEyeArgs& a) {
   calib::HandEyeOptions opt;
   opt.single_image = a.single_image;
   opt.corner_sigma_px = a.corner_sigma;
+  if (cf.covariance) opt.camera_covariance = *cf.covariance;
   const calib::HandEyeResult r = calib::calibrate_hand_eye(grey, cf.camera, pattern, gf, opt);
   const calib::HandEyeEstimate& e = a.method == "joint" ? r.joint : r.sequential;
   const HandEyeFile hf = calib::to_hand_eye_file(e, a.image, a.method, true);

@@ -15,6 +15,7 @@
 
 #include "commands.h"
 #include "selfview/evaluate.h"
+#include "selfview/calib/evaluate_offline.h"
 #include "selfview/io.h"
 #include "selfview/scenario.h"
 #include "selfview/detect/corners.h"
@@ -36,6 +37,16 @@ int run_evaluate(const std::string& scenario_path, const std::string& mode, cons
   opt.trials = trials;
   opt.seed = seed;
   opt.corner_sigma_px = sigma;
+  if (mode == "offline") {
+    selfview::calib::OfflineEvaluationOptions oo;
+    if (trials) oo.trials = *trials;
+    oo.seed = seed.value_or(s.seed);
+    if (sigma) oo.corner_sigma_px = *sigma;
+    const auto ev = selfview::calib::evaluate_offline(s, oo);
+    if (!json_out.empty()) selfview::write_file_atomic(json_out, selfview::calib::to_json(ev).dump(2) + "\n");
+    if (!quiet) std::cout << selfview::calib::format_table(ev);
+    return 0;
+  }
   if (mode == "corners") {
     selfview::detect::CornerEvaluationOptions co;
     if (trials) co.frames = *trials;
@@ -213,8 +224,10 @@ int main(int argc, char** argv) {
   eval->add_option("scenario", scenario, "scenario YAML file")->required()->check(CLI::ExistingFile);
   eval->add_option("--mode", mode,
                    "points: the on-line methods on simulated corner observations; "
-                   "corners: the corner extractor on rendered images (--trials = frames per row)")
-      ->check(CLI::IsMember({"points", "corners"}));
+                   "corners: the corner extractor on rendered images (--trials = frames per row); "
+                   "offline: camera and PCC hand-eye calibration on rendered images (--sigma-px = the corner noise "
+                   "the covariance assumes)")
+      ->check(CLI::IsMember({"points", "corners", "offline"}));
   eval->add_option("--json", json_out, "write the report as JSON to this file (atomically)");
   eval->add_option("--trials", trials, "trials per case (overrides the file)")->check(CLI::PositiveNumber);
   eval->add_option("--seed", seed, "random seed (overrides the file)");

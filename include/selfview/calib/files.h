@@ -50,6 +50,8 @@ struct CameraFile {
   /// Standard deviation per parameter, keys among fx, fy, cx, cy, kdu,
   /// kappa_px2 (pixels, pixel^-2); a parameter held fixed has none.
   std::map<std::string, double> std;
+  /// Covariance of (fx, fy, cx, cy, kdu), 5x5 (zero rows for fixed ones); absent when not calibrated.
+  std::optional<Eigen::Matrix<double, 5, 5>> covariance;
   std::vector<double> per_view_rms_px;
   std::vector<CameraView> per_view;   ///< may be empty
   std::vector<std::string> fixed;     ///< parameters held fixed, e.g. "cx", "cy", "aspect"

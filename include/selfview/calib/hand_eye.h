@@ -51,7 +51,11 @@ struct HandEyeOptions {
   bool single_image = false;
   /// Standard deviation of a fingertip corner per image coordinate (pixels):
   /// the corner extractor's measured accuracy in the PCC image.
-  double corner_sigma_px = 0.10;
+  /// 0.07 = the 0.10 px rms (distance) of `selfview evaluate --mode corners` in PCC frames.
+  double corner_sigma_px = 0.07;
+  /// Covariance of the given camera's (fx, fy, cx, cy, kdu), e.g. camera.yaml's
+  /// `covariance`: propagated into the result when not in the single-image mode.
+  Eigen::Matrix<double, 5, 5> camera_covariance = Eigen::Matrix<double, 5, 5>::Zero();
   double huber = 0.0;  ///< > 0: Huber loss on the whitened residuals (units of sigma)
   detect::PlateDetectOptions plate;
   detect::CornerOptions corners;

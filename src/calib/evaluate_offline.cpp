@@ -1,0 +1,223 @@
+#include "selfview/calib/evaluate_offline.h"
+
+#include <cmath>
+#include <cstdio>
+#include <random>
+#include <sstream>
+
+#include "selfview/calib/camera_calib.h"
+#include "selfview/calib/files.h"
+#include "selfview/calib/hand_eye.h"
+#include "selfview/detect/plate.h"
+#include "selfview/sim/self_viewing.h"
+
+namespace selfview::calib {
+
+namespace {
+
+struct Acc {
+  int n = 0, fail = 0;
+  Eigen::Vector3d s1 = Eigen::Vector3d::Zero(), s2 = Eigen::Vector3d::Zero(), pv = Eigen::Vector3d::Zero();
+  double rot2 = 0, rotpv = 0, maha = 0, f2 = 0, fpv = 0, k2 = 0, kpv = 0;
+  void add(const HandEyeEstimate& e, const Eigen::Isometry3d& truth, const CameraModel& cam_truth) {
+    const Eigen::Vector3d d = (e.cam_from_gripper.translation() - truth.translation()) * 1e3;
+    s1 += d;
+    s2 += d.cwiseProduct(d);
+    pv += e.tcp_covariance_m2.diagonal() * 1e6;
+    const Vector6d xi = motion_log(truth * e.cam_from_gripper.inverse());
+    rot2 += xi.head<3>().squaredNorm();
+    rotpv += e.covariance.topLeftCorner<3, 3>().trace();
+    maha += xi.dot(e.covariance.ldlt().solve(xi)) / 6.0;
+    f2 += std::pow(e.camera.fx - cam_truth.fx, 2);
+    fpv += e.f_std_px * e.f_std_px;
+    k2 += std::pow(e.camera.kappa_px2() - cam_truth.kappa_px2(), 2);
+    kpv += e.kappa_std_px2 * e.kappa_std_px2;
+    ++n;
+  }
+  OfflineModeStats stats(const std::string& mode, const std::string& method) const {
+    OfflineModeStats s;
+    s.mode = mode;
+    s.method = method;
+    s.trials = n;
+    s.failures = fail;
+    if (n == 0) return s;
+    const double N = n;
+    s.tcp_err_mean_mm = s1 / N;
+    s.tcp_err_rms_mm = (s2 / N).cwiseSqrt();
+    s.tcp_pred_std_mm = (pv / N).cwiseSqrt();
+    s.rot_err_rms_deg = std::sqrt(rot2 / N) * 180.0 / M_PI;
+    s.rot_pred_deg = std::sqrt(rotpv / N) * 180.0 / M_PI;
+    s.mahalanobis_mean = maha / N;
+    s.f_err_rms_px = std::sqrt(f2 / N);
+    s.f_pred_std_px = std::sqrt(fpv / N);
+    s.kappa_err_rms_px2 = std::sqrt(k2 / N);
+    s.kappa_pred_std_px2 = std::sqrt(kpv / N);
+    return s;
+  }
+};
+
+PlateView view_of(const detect::PlateDetection& d, const detect::PlatePattern& p, const std::string& name) {
+  PlateView v;
+  v.name = name;
+  for (const auto& q : d.points) {
+    v.plate_points.emplace_back(q.index.x() * p.pitch_m, q.index.y() * p.pitch_m, 0.0);
+    v.pixels.push_back(q.px);
+  }
+  return v;
+}
+
+}  // namespace
+
+OfflineEvaluation evaluate_offline(const Scenario& s, const OfflineEvaluationOptions& options) {
+  OfflineEvaluation ev;
+  ev.options = options;
+  ev.scenario = s.name;
+  const sim::SelfViewSimulator simulator(s);
+  detect::PlatePattern pattern;
+  pattern.kind = detect::PlatePattern::Kind::kCircles;
+  pattern.cols = s.plate.cols;
+  pattern.rows = s.plate.rows;
+  pattern.pitch_m = s.plate.pitch_m;
+  pattern.disc_diameter_m = s.plate.disc_diameter_m;
+  const GripperFile gripper = gripper_file_from_scenario(s);
+  std::mt19937_64 rng(options.seed);
+  Acc acc[4];  // several/seq, several/joint, single/seq, single/joint
+  double corner_ss = 0.0, cam_rms = 0.0;
+  int corner_n = 0, cam_n = 0;
+  for (int t = 0; t < options.trials; ++t) {
+    std::mt19937_64 trng(rng());
+    // Several plate-only views: detect (twice, the second with the lens known), calibrate.
+    std::vector<cv::Mat> imgs;
+    for (int k = 0; k < options.plate_views; ++k) imgs.push_back(simulator.render(simulator.random_plate_shot(trng)).image);
+    const sim::Shot pcc = simulator.random_pcc_shot(trng);
+    const sim::Frame frame = simulator.render(pcc);
+    std::optional<CameraModel> several;
+    Eigen::Matrix<double, 5, 5> several_cov = Eigen::Matrix<double, 5, 5>::Zero();
+    try {
+      CameraCalibResult r;
+      const CameraModel* lens = nullptr;
+      for (int pass = 0; pass < 2; ++pass) {
+        std::vector<PlateView> views;
+        for (size_t k = 0; k < imgs.size(); ++k) {
+          const auto d = detect::detect_plate(imgs[k], pattern, {}, lens);
+          if (d.ok()) views.push_back(view_of(d, pattern, std::to_string(k)));
+        }
+        CameraCalibOptions co;
+        if (lens) {
+          co.start = *lens;
+          co.start.cx = 0.5 * (s.camera.width - 1);
+          co.start.cy = 0.5 * (s.camera.height - 1);
+          co.start.fy = co.start.fx;
+        }
+        r = calibrate_camera(views, s.camera.width, s.camera.height, co);
+        lens = &r.camera;
+        several = r.camera;
+        several_cov = r.intrinsics_covariance;
+      }
+      cam_rms += r.rms_px;
+      ++cam_n;
+    } catch (const std::exception&) {
+      several.reset();
+    }
+    for (int mode = 0; mode < 2; ++mode) {
+      Acc& aseq = acc[2 * mode];
+      Acc& ajoint = acc[2 * mode + 1];
+      if (mode == 0 && !several) {
+        ++aseq.fail;
+        ++ajoint.fail;
+        continue;
+      }
+      HandEyeOptions ho;
+      ho.corner_sigma_px = options.corner_sigma_px;
+      ho.single_image = mode == 1;
+      if (mode == 0) ho.camera_covariance = several_cov;
+      // Single image: start from a nominal lens 3% off in f and without distortion.
+      CameraModel start = s.camera;
+      if (mode == 1) {
+        start.fx = start.fy = 1.03 * s.camera.fx;
+        start.kdu = 0.0;
+      }
+      try {
+        const HandEyeResult r = calibrate_hand_eye(frame.image, mode == 0 ? *several : start, pattern, gripper, ho);
+        aseq.add(r.sequential, pcc.cam_from_gripper, s.camera);
+        ajoint.add(r.joint, pcc.cam_from_gripper, s.camera);
+        if (mode == 0) {
+          for (const auto& c : r.corners) {
+            if (!c.visible) continue;
+            for (const auto& tc : frame.truth.corners)
+              if (tc.name == c.name && tc.visible) {
+                corner_ss += (c.px - tc.px).squaredNorm();
+                corner_n += 2;
+              }
+          }
+        }
+      } catch (const std::exception&) {
+        ++aseq.fail;
+        ++ajoint.fail;
+      }
+    }
+  }
+  const char* modes[2] = {"several-views", "single-image"};
+  for (int k = 0; k < 4; ++k) ev.rows.push_back(acc[k].stats(modes[k / 2], k % 2 ? "joint" : "sequential"));
+  ev.corner_err_rms_px = corner_n ? std::sqrt(corner_ss / corner_n) : 0.0;
+  ev.camera_rms_px = cam_n ? cam_rms / cam_n : 0.0;
+  return ev;
+}
+
+nlohmann::json to_json(const OfflineEvaluation& e) {
+  auto v3 = [](const Eigen::Vector3d& v) { return nlohmann::json::array({v.x(), v.y(), v.z()}); };
+  nlohmann::json rows = nlohmann::json::array();
+  for (const auto& r : e.rows) {
+    Eigen::Vector3d ratio = r.tcp_err_rms_mm.cwiseQuotient(r.tcp_pred_std_mm);
+    rows.push_back({{"mode", r.mode},
+                    {"method", r.method},
+                    {"trials", r.trials},
+                    {"failures", r.failures},
+                    {"tcp_err_mean_mm", v3(r.tcp_err_mean_mm)},
+                    {"tcp_err_rms_mm", v3(r.tcp_err_rms_mm)},
+                    {"tcp_pred_std_mm", v3(r.tcp_pred_std_mm)},
+                    {"tcp_scatter_over_predicted", v3(ratio)},
+                    {"rot_err_rms_deg", r.rot_err_rms_deg},
+                    {"rot_pred_deg", r.rot_pred_deg},
+                    {"rot_scatter_over_predicted", r.rot_err_rms_deg / r.rot_pred_deg},
+                    {"mahalanobis_mean", r.mahalanobis_mean},
+                    {"f_err_rms_px", r.f_err_rms_px},
+                    {"f_pred_std_px", r.f_pred_std_px},
+                    {"kappa_err_rms_px2", r.kappa_err_rms_px2},
+                    {"kappa_pred_std_px2", r.kappa_pred_std_px2}});
+  }
+  return {{"scenario", e.scenario},
+          {"mode", "offline"},
+          {"trials", e.options.trials},
+          {"seed", e.options.seed},
+          {"plate_views", e.options.plate_views},
+          {"corner_sigma_px_assumed", e.options.corner_sigma_px},
+          {"corner_err_rms_px_per_coordinate", e.corner_err_rms_px},
+          {"camera_calibration_rms_px", e.camera_rms_px},
+          {"rows", rows}};
+}
+
+std::string format_table(const OfflineEvaluation& e) {
+  std::ostringstream o;
+  char buf[512];
+  std::snprintf(buf, sizeof buf,
+                "off-line calibration, scenario %s: %d trials, seed %llu, %d plate views; corners %.3f px rms per "
+                "coordinate (covariance assumes %.3f); camera calibration rms %.4f px\n",
+                e.scenario.c_str(), e.options.trials, (unsigned long long)e.options.seed, e.options.plate_views,
+                e.corner_err_rms_px, e.options.corner_sigma_px, e.camera_rms_px);
+  o << buf;
+  o << "mode          method      n fail | TCP err rms mm (x y z)    | predicted std mm (x y z)  | rot rms deg / pred"
+       " | chi2/6 | f err px / pred  | kappa err px^-2 / pred\n";
+  for (const auto& r : e.rows) {
+    std::snprintf(buf, sizeof buf,
+                  "%-13s %-10s %3d %3d | %.4f %.4f %.4f | %.4f %.4f %.4f | %.4f / %.4f | %6.2f | %.3f / %.3f | %.2e / %.2e\n",
+                  r.mode.c_str(), r.method.c_str(), r.trials, r.failures, r.tcp_err_rms_mm.x(), r.tcp_err_rms_mm.y(),
+                  r.tcp_err_rms_mm.z(), r.tcp_pred_std_mm.x(), r.tcp_pred_std_mm.y(), r.tcp_pred_std_mm.z(),
+                  r.rot_err_rms_deg, r.rot_pred_deg, r.mahalanobis_mean, r.f_err_rms_px, r.f_pred_std_px,
+                  r.kappa_err_rms_px2, r.kappa_pred_std_px2);
+    o << buf;
+  }
+  return o.str();
+}
+
+}  // namespace selfview::calib
