@@ -18,6 +18,12 @@ namespace {
 struct Acc {
   int n = 0, fail = 0;
   Eigen::Vector3d s1 = Eigen::Vector3d::Zero(), s2 = Eigen::Vector3d::Zero(), pv = Eigen::Vector3d::Zero();
+  Eigen::Vector3d r2 = Eigen::Vector3d::Zero(), rpv = Eigen::Vector3d::Zero();
+  std::vector<std::string> reasons;
+  void failed(const std::string& why) {
+    ++fail;
+    if (reasons.size() < 5) reasons.push_back(why);
+  }
   double rot2 = 0, rotpv = 0, maha = 0, f2 = 0, fpv = 0, k2 = 0, kpv = 0;
   void add(const HandEyeEstimate& e, const Eigen::Isometry3d& truth, const CameraModel& cam_truth) {
     const Eigen::Vector3d d = (e.cam_from_gripper.translation() - truth.translation()) * 1e3;
@@ -26,6 +32,8 @@ struct Acc {
     pv += e.tcp_covariance_m2.diagonal() * 1e6;
     const Vector6d xi = motion_log(truth * e.cam_from_gripper.inverse());
     rot2 += xi.head<3>().squaredNorm();
+    r2 += xi.head<3>().cwiseProduct(xi.head<3>());
+    rpv += e.covariance.diagonal().head<3>();
     rotpv += e.covariance.topLeftCorner<3, 3>().trace();
     maha += xi.dot(e.covariance.ldlt().solve(xi)) / 6.0;
     f2 += std::pow(e.camera.fx - cam_truth.fx, 2);
@@ -40,7 +48,10 @@ struct Acc {
     s.method = method;
     s.trials = n;
     s.failures = fail;
+    s.failure_reasons = reasons;
     if (n == 0) return s;
+    s.rot_err_rms_axis_deg = (r2 / double(n)).cwiseSqrt() * 180.0 / M_PI;
+    s.rot_pred_std_axis_deg = (rpv / double(n)).cwiseSqrt() * 180.0 / M_PI;
     const double N = n;
     s.tcp_err_mean_mm = s1 / N;
     s.tcp_err_rms_mm = (s2 / N).cwiseSqrt();
@@ -123,8 +134,8 @@ OfflineEvaluation evaluate_offline(const Scenario& s, const OfflineEvaluationOpt
       Acc& aseq = acc[2 * mode];
       Acc& ajoint = acc[2 * mode + 1];
       if (mode == 0 && !several) {
-        ++aseq.fail;
-        ++ajoint.fail;
+        aseq.failed("trial " + std::to_string(t) + ": camera calibration failed");
+        ajoint.failed("trial " + std::to_string(t) + ": camera calibration failed");
         continue;
       }
       HandEyeOptions ho;
@@ -151,9 +162,9 @@ OfflineEvaluation evaluate_offline(const Scenario& s, const OfflineEvaluationOpt
               }
           }
         }
-      } catch (const std::exception&) {
-        ++aseq.fail;
-        ++ajoint.fail;
+      } catch (const std::exception& ex) {
+        aseq.failed("trial " + std::to_string(t) + ": " + ex.what());
+        ajoint.failed("trial " + std::to_string(t) + ": " + ex.what());
       }
     }
   }
@@ -178,6 +189,9 @@ nlohmann::json to_json(const OfflineEvaluation& e) {
                     {"tcp_pred_std_mm", v3(r.tcp_pred_std_mm)},
                     {"tcp_scatter_over_predicted", v3(ratio)},
                     {"rot_err_rms_deg", r.rot_err_rms_deg},
+                    {"rot_err_rms_axis_deg", v3(r.rot_err_rms_axis_deg)},
+                    {"rot_pred_std_axis_deg", v3(r.rot_pred_std_axis_deg)},
+                    {"failure_reasons", r.failure_reasons},
                     {"rot_pred_deg", r.rot_pred_deg},
                     {"rot_scatter_over_predicted", r.rot_err_rms_deg / r.rot_pred_deg},
                     {"mahalanobis_mean", r.mahalanobis_mean},
@@ -216,6 +230,14 @@ std::string format_table(const OfflineEvaluation& e) {
                   r.rot_err_rms_deg, r.rot_pred_deg, r.mahalanobis_mean, r.f_err_rms_px, r.f_pred_std_px,
                   r.kappa_err_rms_px2, r.kappa_pred_std_px2);
     o << buf;
+  }
+  o << "rotation per camera axis, rms error / predicted std (deg):\n";
+  for (const auto& r : e.rows) {
+    std::snprintf(buf, sizeof buf, "  %-13s %-10s x %.4f / %.4f  y %.4f / %.4f  z %.4f / %.4f\n", r.mode.c_str(),
+                  r.method.c_str(), r.rot_err_rms_axis_deg.x(), r.rot_pred_std_axis_deg.x(), r.rot_err_rms_axis_deg.y(),
+                  r.rot_pred_std_axis_deg.y(), r.rot_err_rms_axis_deg.z(), r.rot_pred_std_axis_deg.z());
+    o << buf;
+    for (const auto& why : r.failure_reasons) o << "    failed: " << why << "\n";
   }
   return o.str();
 }

@@ -160,7 +160,9 @@ HandEyeResult calibrate_hand_eye(const cv::Mat& gray, const CameraModel& camera_
   HandEyeResult res;
 
   // 1. The plate and its pose (and f, kappa in the single-image mode).
-  res.plate = detect::detect_plate(gray, pattern, options.plate, &camera_in);
+  // In the single-image mode the lens is not known yet: the detector's
+  // coarser lattice tolerance first, the camera-based gate after the fit.
+  res.plate = detect::detect_plate(gray, pattern, options.plate, options.single_image ? nullptr : &camera_in);
   if (!res.plate.ok()) throw HandEyeError("the calibration plate was not found: " + *res.plate.rejected);
   PlateView view;
   view.name = "pcc";

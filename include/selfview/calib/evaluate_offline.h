@@ -36,6 +36,9 @@ struct OfflineModeStats {
   Eigen::Vector3d tcp_err_mean_mm = Eigen::Vector3d::Zero();  ///< per camera axis
   Eigen::Vector3d tcp_err_rms_mm = Eigen::Vector3d::Zero();
   Eigen::Vector3d tcp_pred_std_mm = Eigen::Vector3d::Zero();  ///< rms over trials of the predicted std
+  Eigen::Vector3d rot_err_rms_axis_deg = Eigen::Vector3d::Zero();   ///< rotation error per camera axis
+  Eigen::Vector3d rot_pred_std_axis_deg = Eigen::Vector3d::Zero();  ///< predicted, per camera axis
+  std::vector<std::string> failure_reasons;  ///< the first few
   double rot_err_rms_deg = 0.0;   ///< rms of the rotation error angle
   double rot_pred_deg = 0.0;      ///< sqrt(mean trace of the predicted rotation covariance)
   double mahalanobis_mean = 0.0;  ///< mean of the 6-d chi^2 / 6 (1 when the covariance is right)
