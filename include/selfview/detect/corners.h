@@ -41,6 +41,10 @@ struct CornerModel {
 /// the two in the contact plane. Throws std::invalid_argument for a point
 /// that is not a fingertip corner.
 std::vector<CornerModel> corner_models(const Scenario& s, const Eigen::Isometry3d& cam_from_gripper);
+/// The same from the gripper model alone (no scenario): the on-line
+/// calibrator's form, with the jaw opening in `fingers`.
+std::vector<CornerModel> corner_models(const std::vector<GripperPoint>& gripper_points, const Fingers& fingers,
+                                       const Eigen::Isometry3d& cam_from_gripper);
 
 struct CornerOptions {
   double search_radius_px = 6.0;       ///< first search: the prediction is this good
