@@ -123,6 +123,9 @@ if(SELFVIEW_BUILD_TESTS)
   add_dependencies(test_evaluate selfview)
 endif()
 
+# On-line calibration from images (issue 6): library, CLI commands, tests, benchmarks.
+include(cmake/online.cmake)
+
 # --- benchmarks ----------------------------------------------------------------
 if(SELFVIEW_BUILD_BENCHMARKS)
   find_package(benchmark QUIET)

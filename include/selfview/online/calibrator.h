@@ -46,6 +46,7 @@
 
 #include "selfview/camera.h"
 #include "selfview/detect/corners.h"
+#include "selfview/online/pose.h"
 #include "selfview/scenario.h"
 
 namespace selfview::online {
@@ -56,19 +57,11 @@ enum class UpdateMethod {
   kIterated,    ///< Gauss-Newton on SE(3) from the eq-17 start: maximum likelihood, reaches the CRLB
 };
 
-enum class RecalibrationMethod {
-  kVisp,      ///< ViSP vpPose: Dementhon/Lagrange start, virtual visual servoing refinement
-  kIppe,      ///< OpenCV solvePnP SOLVEPNP_IPPE (planar)
-  kSqpnp,     ///< OpenCV solvePnP SOLVEPNP_SQPNP
-  kIterated,  ///< IPPE start, then our Gauss-Newton on the distorted reprojection error
-};
+// RecalibrationMethod (visp | ippe | sqpnp | iterated): see pose.h.
 
 const char* to_string(UpdateMethod m);
-const char* to_string(RecalibrationMethod m);
 /// "first_order" | "exact" | "iterated"; throws std::invalid_argument naming the value.
 UpdateMethod parse_update_method(const std::string& s);
-/// "visp" | "ippe" | "sqpnp" | "iterated"; throws std::invalid_argument naming the value.
-RecalibrationMethod parse_recalibration_method(const std::string& s);
 
 struct OnlineOptions {
   // --- update vs recalibration (eq 14, motion relative to the base) -------

@@ -1,0 +1,444 @@
+#include "selfview/online/calibrator.h"
+
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <map>
+#include <stdexcept>
+
+#include <Eigen/Cholesky>
+
+#include "selfview/differential.h"
+#include "selfview/lie.h"
+#include "selfview/online/jaw.h"
+
+namespace selfview::online {
+
+const char* to_string(UpdateMethod m) {
+  switch (m) {
+    case UpdateMethod::kFirstOrder: return "first_order";
+    case UpdateMethod::kExact: return "exact";
+    case UpdateMethod::kIterated: return "iterated";
+  }
+  return "unknown";
+}
+
+UpdateMethod parse_update_method(const std::string& s) {
+  if (s == "first_order") return UpdateMethod::kFirstOrder;
+  if (s == "exact") return UpdateMethod::kExact;
+  if (s == "iterated") return UpdateMethod::kIterated;
+  throw std::invalid_argument("update method: expected first_order, exact or iterated, got '" + s + "'");
+}
+
+const char* to_string(OnlineMode m) {
+  switch (m) {
+    case OnlineMode::kUpdate: return "update";
+    case OnlineMode::kRecalibrate: return "recalibrate";
+    case OnlineMode::kHold: return "hold";
+    case OnlineMode::kLost: return "lost";
+  }
+  return "unknown";
+}
+
+void OnlineOptions::validate() const {
+  auto bad = [](const std::string& what) { throw std::invalid_argument("on-line options: " + what); };
+  auto nonneg = [&](double v, const char* name) {
+    if (!(std::isfinite(v) && v >= 0.0)) bad(std::string(name) + " must be finite and >= 0, got " + std::to_string(v));
+  };
+  nonneg(update_limit_deg, "update_limit_deg");
+  nonneg(update_limit_mm, "update_limit_mm");
+  nonneg(recalibrate_limit_deg, "recalibrate_limit_deg");
+  nonneg(recalibrate_limit_mm, "recalibrate_limit_mm");
+  if (recalibrate_limit_deg < update_limit_deg) bad("recalibrate_limit_deg must be >= update_limit_deg");
+  if (recalibrate_limit_mm < update_limit_mm) bad("recalibrate_limit_mm must be >= update_limit_mm");
+  if (min_recalibration_corners < 4) bad("min_recalibration_corners must be >= 4");
+  nonneg(max_prediction_offset_px, "max_prediction_offset_px");
+  nonneg(max_reprojection_px, "max_reprojection_px");
+  nonneg(max_residual_px, "max_residual_px");
+  if (min_corners < 3) bad("min_corners must be >= 3 (6 unknowns)");
+  if (!(filter_time_constant_s > 0.0)) bad("filter_time_constant_s must be > 0");
+  if (!(jump_threshold > 0.0)) bad("jump_threshold must be > 0");
+  nonneg(stale_after_s, "stale_after_s");
+  if (!(lost_after_s >= stale_after_s)) bad("lost_after_s must be >= stale_after_s");
+  if (!std::isfinite(sigma_px)) bad("sigma_px must be finite");
+}
+
+namespace {
+
+/// A motion and its pose: base -> measured, covariance in the motion's left perturbation.
+struct Measurement {
+  Eigen::Isometry3d motion = Eigen::Isometry3d::Identity();  ///< cam_new_from_base
+  Matrix6d covariance = Matrix6d::Constant(std::numeric_limits<double>::quiet_NaN());
+  double residual_px = 0.0;
+};
+
+double deg(double rad) { return rad * 180.0 / M_PI; }
+
+}  // namespace
+
+struct OnlineCalibrator::Impl {
+  CameraModel cam;
+  std::vector<GripperPoint> points;
+  Fingers fingers;
+  OnlineOptions opt;
+  Eigen::Isometry3d reference = Eigen::Isometry3d::Identity();
+  Eigen::Isometry3d base = Eigen::Isometry3d::Identity();
+  Eigen::Isometry3d estimate = Eigen::Isometry3d::Identity();
+  Matrix6d covariance = Matrix6d::Zero();
+  std::optional<double> last_measured_s;
+  std::optional<double> first_stamp_s;
+  bool last_was_recalibration = false;
+  std::optional<double> opening_estimate;
+  // Fading-memory information filter on the motion base -> camera.
+  bool filter_active = false;
+  Vector6d filter_x = Vector6d::Zero();
+  Matrix6d filter_info = Matrix6d::Zero();
+  double filter_stamp_s = 0.0;
+  OnlineResult last;
+
+  void reset_state() {
+    base = reference;
+    estimate = reference;
+    covariance.setZero();
+    last_measured_s.reset();
+    first_stamp_s.reset();
+    last_was_recalibration = false;
+    opening_estimate.reset();
+    filter_active = false;
+  }
+
+  double opening_for(std::optional<double> given) const {
+    if (given) return *given;
+    if (opt.estimate_jaw_opening && opening_estimate) return *opening_estimate;
+    return fingers.opening_m;
+  }
+
+  Fingers fingers_at(double opening) const {
+    Fingers f = fingers;
+    f.opening_m = opening;
+    return f;
+  }
+
+  std::vector<GripperPoint> points_at(double opening) const {
+    const auto p = points_for_opening(points, fingers.opening_m, opening);
+    std::vector<GripperPoint> out = points;
+    for (size_t i = 0; i < out.size(); ++i) out[i].in_gripper = p[i];
+    return out;
+  }
+
+  OnlineResult solve(std::vector<detect::CornerObservation> corners, double stamp, std::optional<double> jaw_given);
+  OnlineResult hold(OnlineResult r, const std::string& why, double stamp);
+  bool filter(const Measurement& m, double stamp, Measurement* out);
+};
+
+OnlineCalibrator::OnlineCalibrator(const CameraModel& cam, std::vector<GripperPoint> gripper_points, Fingers fingers,
+                                   const Eigen::Isometry3d& reference, OnlineOptions opt)
+    : impl_(std::make_unique<Impl>()) {
+  cam.validate();
+  opt.validate();
+  if (gripper_points.empty()) throw std::invalid_argument("on-line calibrator: no gripper points");
+  if (!(fingers.opening_m > 0.0)) throw std::invalid_argument("on-line calibrator: the jaw opening must be > 0");
+  // Throws for a point that is not a fingertip corner of `fingers`.
+  (void)detect::corner_models(gripper_points, fingers, reference);
+  impl_->cam = cam;
+  impl_->points = std::move(gripper_points);
+  impl_->fingers = fingers;
+  impl_->opt = opt;
+  impl_->reference = reference;
+  impl_->reset_state();
+}
+
+OnlineCalibrator::~OnlineCalibrator() = default;
+OnlineCalibrator::OnlineCalibrator(OnlineCalibrator&&) noexcept = default;
+OnlineCalibrator& OnlineCalibrator::operator=(OnlineCalibrator&&) noexcept = default;
+
+void OnlineCalibrator::reset() { impl_->reset_state(); }
+
+void OnlineCalibrator::set_reference(const Eigen::Isometry3d& reference) {
+  impl_->reference = reference;
+  impl_->reset_state();
+}
+
+void OnlineCalibrator::set_options(const OnlineOptions& opt) {
+  opt.validate();
+  if (opt.filter != impl_->opt.filter || opt.filter_time_constant_s != impl_->opt.filter_time_constant_s ||
+      opt.update_method != impl_->opt.update_method)
+    impl_->filter_active = false;
+  if (!opt.estimate_jaw_opening) impl_->opening_estimate.reset();
+  impl_->opt = opt;
+}
+
+const OnlineOptions& OnlineCalibrator::options() const { return impl_->opt; }
+const Eigen::Isometry3d& OnlineCalibrator::reference() const { return impl_->reference; }
+const Eigen::Isometry3d& OnlineCalibrator::estimate() const { return impl_->estimate; }
+const OnlineResult& OnlineCalibrator::last_result() const { return impl_->last; }
+
+OnlineResult OnlineCalibrator::process(const cv::Mat& grey, double stamp_s, std::optional<double> jaw_opening_m) {
+  const auto t0 = std::chrono::steady_clock::now();
+  if (grey.empty()) throw std::invalid_argument("on-line calibrator: empty image");
+  if (grey.type() != CV_8UC1) throw std::invalid_argument("on-line calibrator: expected an 8-bit grey image");
+  const double opening = impl_->opening_for(jaw_opening_m);
+  const auto models = detect::corner_models(impl_->points_at(opening), impl_->fingers_at(opening), impl_->estimate);
+  auto corners = detect::extract_corners(grey, impl_->cam, models, impl_->estimate, impl_->opt.corners);
+  OnlineResult r = impl_->solve(std::move(corners), stamp_s, jaw_opening_m);
+  r.time_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  impl_->last.time_ms = r.time_ms;
+  return r;
+}
+
+OnlineResult OnlineCalibrator::process_observations(const std::vector<detect::CornerObservation>& corners,
+                                                    double stamp_s, std::optional<double> jaw_opening_m) {
+  const auto t0 = std::chrono::steady_clock::now();
+  // In gripper-point order, matched by name; unknown names are an error.
+  std::map<std::string, const detect::CornerObservation*> by_name;
+  for (const auto& c : corners) {
+    bool known = false;
+    for (const auto& p : impl_->points) known |= p.name == c.name;
+    if (!known) throw std::invalid_argument("on-line calibrator: observation of unknown corner '" + c.name + "'");
+    by_name[c.name] = &c;
+  }
+  std::vector<detect::CornerObservation> ordered;
+  for (const auto& p : impl_->points) {
+    const auto it = by_name.find(p.name);
+    if (it != by_name.end()) {
+      ordered.push_back(*it->second);
+    } else {
+      detect::CornerObservation o;
+      o.name = p.name;
+      o.reason = "not observed";
+      ordered.push_back(o);
+    }
+  }
+  OnlineResult r = impl_->solve(std::move(ordered), stamp_s, jaw_opening_m);
+  r.time_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  impl_->last.time_ms = r.time_ms;
+  return r;
+}
+
+OnlineResult OnlineCalibrator::Impl::hold(OnlineResult r, const std::string& why, double stamp) {
+  r.measured = false;
+  r.cam_from_gripper = estimate;
+  r.covariance = covariance;
+  r.tcp_covariance = point_covariance(covariance, estimate.translation());
+  const double since = stamp - last_measured_s.value_or(first_stamp_s.value_or(stamp));
+  r.stale = since > opt.stale_after_s;
+  r.mode = since > opt.lost_after_s ? OnlineMode::kLost : OnlineMode::kHold;
+  r.reason = why;
+  const Eigen::Isometry3d drift = estimate * reference.inverse();
+  r.delta_deg = deg(rotation_angle(drift.linear()));
+  r.d_mm = drift.translation().norm() * 1e3;
+  last = r;
+  return r;
+}
+
+bool OnlineCalibrator::Impl::filter(const Measurement& m, double stamp, Measurement* out) {
+  const Vector6d z = motion_log(m.motion);
+  if (!m.covariance.allFinite()) return false;
+  Eigen::LLT<Matrix6d> llt(m.covariance);
+  if (llt.info() != Eigen::Success) return false;
+  const Matrix6d Rinv = llt.solve(Matrix6d::Identity());
+  bool reset = !filter_active;
+  Matrix6d prior = Matrix6d::Zero();
+  if (!reset) {
+    const double dt = std::max(0.0, stamp - filter_stamp_s);
+    prior = std::exp(-dt / opt.filter_time_constant_s) * filter_info;
+    Eigen::LLT<Matrix6d> lp(prior);
+    if (lp.info() != Eigen::Success) {
+      reset = true;
+    } else {
+      const Matrix6d S = lp.solve(Matrix6d::Identity()) + m.covariance;
+      const Vector6d nu = z - filter_x;
+      const double m2 = nu.dot(S.ldlt().solve(nu));
+      reset = !(m2 <= opt.jump_threshold);
+    }
+  }
+  filter_stamp_s = stamp;
+  if (reset) {
+    filter_active = true;
+    filter_x = z;
+    filter_info = Rinv;
+    *out = m;
+    return false;
+  }
+  const Matrix6d info = prior + Rinv;
+  const Matrix6d cov = info.ldlt().solve(Matrix6d::Identity());
+  filter_x = cov * (prior * filter_x + Rinv * z);
+  filter_info = info;
+  out->motion = motion_exp(filter_x);
+  out->covariance = cov;
+  out->residual_px = m.residual_px;
+  return true;
+}
+
+OnlineResult OnlineCalibrator::Impl::solve(std::vector<detect::CornerObservation> corners, double stamp,
+                                           std::optional<double> jaw_given) {
+  if (!first_stamp_s) first_stamp_s = stamp;
+  OnlineResult r;
+  r.stamp_s = stamp;
+  double opening = opening_for(jaw_given);
+  if (jaw_given && !(std::isfinite(*jaw_given) && *jaw_given > 0.0))
+    throw std::invalid_argument("on-line calibrator: the jaw opening must be finite and > 0, got " +
+                                std::to_string(*jaw_given));
+  std::vector<Eigen::Vector3d> g = points_for_opening(points, fingers.opening_m, opening);
+
+  // Gate 1: consistent with the prediction from the current estimate.
+  for (size_t i = 0; i < corners.size(); ++i) {
+    auto& c = corners[i];
+    if (!c.visible) continue;
+    const auto p = project(cam, estimate * g[i]);
+    const double off = p ? (*p - c.px).norm() : std::numeric_limits<double>::infinity();
+    if (!c.px.allFinite() || off > opt.max_prediction_offset_px) {
+      c.visible = false;
+      c.reason = "gated: " + std::to_string(off) + " px from its prediction";
+    }
+  }
+  auto usable = [&]() {
+    std::vector<size_t> idx;
+    for (size_t i = 0; i < corners.size(); ++i)
+      if (corners[i].visible) idx.push_back(i);
+    return idx;
+  };
+
+  IterationOptions io;
+  io.sigma_px = opt.sigma_px;
+  const bool joint = opt.estimate_jaw_opening && !jaw_given;
+  // Gate 2 and the robust fit: Gauss-Newton from the current estimate; drop
+  // the worst corner while it is off by more than max_reprojection_px and
+  // enough remain to judge (>= 5: four points leave only 2 redundant equations).
+  MotionEstimate fit;
+  std::vector<size_t> idx;
+  for (;;) {
+    idx = usable();
+    r.corners_used = int(idx.size());
+    if (int(idx.size()) < opt.min_corners) {
+      r.corners = corners;
+      r.jaw_opening_m = opening;
+      return hold(r, std::to_string(idx.size()) + " usable corners (need " + std::to_string(opt.min_corners) + ")",
+                  stamp);
+    }
+    std::vector<Eigen::Vector3d> in_base;
+    std::vector<Eigen::Vector2d> px;
+    std::vector<GripperPoint> sub;
+    for (size_t i : idx) {
+      in_base.push_back(base * g[i]);
+      px.push_back(corners[i].px);
+      sub.push_back(points[i]);
+    }
+    const Eigen::Isometry3d start = estimate * base.inverse();
+    if (joint && idx.size() >= 4) {
+      const MotionOpeningEstimate mo =
+          refine_motion_and_opening(cam, base, sub, fingers.opening_m, px, start, opening, io);
+      fit = mo.motion;
+      if (fit.ok() && std::isfinite(mo.opening_m) && mo.opening_m > 0.0) {
+        opening = mo.opening_m;
+        g = points_for_opening(points, fingers.opening_m, opening);
+        in_base.clear();
+        for (size_t i : idx) in_base.push_back(base * g[i]);
+      }
+    } else {
+      fit = refine_motion(cam, in_base, px, io, start);
+      if (fit.status == MotionStatus::kNotConverged) fit.status = MotionStatus::kOk;  // settled to rounding
+    }
+    if (!fit.ok()) {
+      r.corners = corners;
+      r.jaw_opening_m = opening;
+      return hold(r, std::string("degenerate corners: ") + selfview::to_string(fit.status), stamp);
+    }
+    size_t worst = 0;
+    double worst_err = -1.0;
+    for (size_t k = 0; k < idx.size(); ++k) {
+      const auto p = project(cam, fit.cam_new_from_cam * in_base[k]);
+      const double e = p ? (*p - px[k]).norm() : std::numeric_limits<double>::infinity();
+      if (e > worst_err) worst_err = e, worst = k;
+    }
+    if (worst_err <= opt.max_reprojection_px || idx.size() < 5) break;
+    auto& bad = corners[idx[worst]];
+    bad.visible = false;
+    bad.reason = "gated: " + std::to_string(worst_err) + " px from the pose of the other corners";
+  }
+  r.corners = corners;
+  r.jaw_opening_m = opening;
+  if (joint) opening_estimate = opening;
+  if (fit.residual_rms_px > opt.max_residual_px)
+    return hold(r, "corners inconsistent with the gripper model (rms " + std::to_string(fit.residual_rms_px) + " px)",
+                stamp);
+
+  std::vector<Eigen::Vector3d> in_base, gsub;
+  std::vector<Eigen::Vector2d> px;
+  for (size_t i : idx) {
+    in_base.push_back(base * g[i]);
+    gsub.push_back(g[i]);
+    px.push_back(corners[i].px);
+  }
+  // The mode, from the (accurate) fitted motion relative to the base, eq 14.
+  const double step_delta = deg(fit.delta()), step_d = fit.d() * 1e3;
+  r.step_delta_deg = step_delta;
+  r.step_d_mm = step_d;
+  const bool beyond = step_delta > opt.recalibrate_limit_deg || step_d > opt.recalibrate_limit_mm;
+  const bool within = step_delta <= opt.update_limit_deg && step_d <= opt.update_limit_mm;
+  bool recalibrate = beyond || (!within && last_was_recalibration);
+  if (recalibrate && int(idx.size()) < opt.min_recalibration_corners) {
+    recalibrate = false;
+    r.reason = "beyond the update limits but only " + std::to_string(idx.size()) +
+               " corners for a recalibration: updated";
+  }
+
+  Eigen::Isometry3d measured;
+  Matrix6d cov = fit.covariance;
+  if (recalibrate) {
+    PoseOptions po;
+    po.sigma_px = opt.sigma_px;
+    const PoseResult pr = solve_pose(cam, gsub, px, opt.recalibration_method, po);
+    if (!pr.ok) return hold(r, "recalibration failed: " + pr.reason, stamp);
+    measured = pr.cam_from_model;
+    if (pr.covariance.allFinite()) cov = pr.covariance;
+    base = measured;
+    filter_active = false;
+    r.mode = OnlineMode::kRecalibrate;
+    r.reason = "drift " + std::to_string(step_delta) + " deg, " + std::to_string(step_d) +
+               " mm beyond the update limits: recalibrated";
+    r.residual_px = pr.rms_px;
+    last_was_recalibration = true;
+  } else {
+    Measurement m;
+    switch (opt.update_method) {
+      case UpdateMethod::kIterated: m.motion = fit.cam_new_from_cam; break;
+      case UpdateMethod::kFirstOrder:
+      case UpdateMethod::kExact: {
+        const MotionEstimate lin = solve_differential_motion(cam, in_base, px);
+        if (!lin.ok()) return hold(r, std::string("eq 17: ") + selfview::to_string(lin.status), stamp);
+        if (opt.update_method == UpdateMethod::kExact) {
+          m.motion = update_exact(lin.xi, base) * base.inverse();
+        } else {
+          // Eq 13 as it stands: the rotation block is not orthonormal.
+          m.motion.matrix() = update_first_order(lin.xi, base.matrix()) * base.inverse().matrix();
+        }
+        break;
+      }
+    }
+    m.covariance = cov;
+    Measurement used = m;
+    r.filtered = opt.filter && filter(m, stamp, &used);
+    measured = used.motion * base;
+    cov = used.covariance;
+    r.mode = OnlineMode::kUpdate;
+    double mx = 0.0;
+    reprojection_error(cam, measured, gsub, px, &r.residual_px, &mx);
+    last_was_recalibration = false;
+  }
+  estimate = measured;
+  covariance = cov.allFinite() ? cov : Matrix6d::Zero();
+  last_measured_s = stamp;
+  r.measured = true;
+  r.stale = false;
+  r.cam_from_gripper = estimate;
+  r.covariance = covariance;
+  r.tcp_covariance = point_covariance(covariance, estimate.translation());
+  const Eigen::Isometry3d drift = estimate * reference.inverse();
+  r.delta_deg = deg(rotation_angle(drift.linear()));
+  r.d_mm = drift.translation().norm() * 1e3;
+  last = r;
+  return r;
+}
+
+}  // namespace selfview::online

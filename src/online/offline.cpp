@@ -1,0 +1,65 @@
+#include "selfview/online/offline.h"
+
+#include "selfview/detect/corners.h"
+#include "selfview/detect/plate.h"
+#include "selfview/online/pose.h"
+#include "selfview/pcc.h"
+
+namespace selfview::online {
+
+PccImageCalibration calibrate_pcc_image(const CameraModel& cam, const Plate& plate,
+                                        const std::vector<GripperPoint>& points, const Fingers& fingers,
+                                        const cv::Mat& image, const Eigen::Isometry3d& nominal) {
+  PccImageCalibration out;
+  detect::PlatePattern pattern;
+  pattern.kind = detect::PlatePattern::Kind::kCircles;
+  pattern.cols = plate.cols;
+  pattern.rows = plate.rows;
+  pattern.pitch_m = plate.pitch_m;
+  pattern.disc_diameter_m = plate.disc_diameter_m;
+  const detect::PlateDetection det = detect::detect_plate(image, pattern, {}, &cam);
+  if (!det.ok()) {
+    out.reason = "plate: " + *det.rejected;
+    return out;
+  }
+  std::vector<Eigen::Vector3d> model;
+  std::vector<Eigen::Vector2d> px;
+  for (const auto& p : det.points) {
+    model.emplace_back(p.index.x() * plate.pitch_m, p.index.y() * plate.pitch_m, 0.0);
+    px.push_back(p.px);
+  }
+  const PoseResult plate_pose = solve_pose(cam, model, px, RecalibrationMethod::kIterated);
+  if (!plate_pose.ok) {
+    out.reason = "plate pose: " + plate_pose.reason;
+    return out;
+  }
+  out.discs = int(model.size());
+  out.plate_rms_px = plate_pose.rms_px;
+  out.cam_from_plate = plate_facing_away(plate_pose.cam_from_model);
+
+  const auto models = detect::corner_models(points, fingers, nominal);
+  const auto obs = detect::extract_corners(image, cam, models, nominal);
+  std::vector<Eigen::Vector3d> g;
+  std::vector<Eigen::Vector2d> cpx;
+  for (size_t i = 0; i < obs.size(); ++i)
+    if (obs[i].visible) {
+      g.push_back(points[i].in_gripper);
+      cpx.push_back(obs[i].px);
+    }
+  if (g.size() < 2) {
+    out.reason = "PCC: " + std::to_string(g.size()) + " fingertip corners found (need 2)";
+    return out;
+  }
+  const PccResult pcc = solve_pcc(cam, out.cam_from_plate, g, cpx);
+  if (!pcc.ok()) {
+    out.reason = std::string("PCC: ") + to_string(pcc.status);
+    return out;
+  }
+  out.corners = int(g.size());
+  out.pcc_residual_m = pcc.residual_rms_m;
+  out.cam_from_gripper = pcc.cam_from_gripper;
+  out.ok = true;
+  return out;
+}
+
+}  // namespace selfview::online
