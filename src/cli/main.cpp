@@ -15,6 +15,7 @@
 
 #include "commands.h"
 #include "selfview/evaluate.h"
+#include "selfview/online/evaluate_images.h"
 #include "selfview/io.h"
 #include "selfview/scenario.h"
 #include "selfview/detect/corners.h"
@@ -36,6 +37,7 @@ int run_evaluate(const std::string& scenario_path, const std::string& mode, cons
   opt.trials = trials;
   opt.seed = seed;
   opt.corner_sigma_px = sigma;
+  if (mode == "images") return selfview::online::run_evaluate_images(s, trials, seed, json_out, quiet);
   if (mode == "corners") {
     selfview::detect::CornerEvaluationOptions co;
     if (trials) co.frames = *trials;
@@ -213,8 +215,9 @@ int main(int argc, char** argv) {
   eval->add_option("scenario", scenario, "scenario YAML file")->required()->check(CLI::ExistingFile);
   eval->add_option("--mode", mode,
                    "points: the on-line methods on simulated corner observations; "
-                   "corners: the corner extractor on rendered images (--trials = frames per row)")
-      ->check(CLI::IsMember({"points", "corners"}));
+                   "corners: the corner extractor on rendered images (--trials = frames per row); "
+                   "images: the on-line methods on rendered images (the paper's protocol)")
+      ->check(CLI::IsMember({"points", "corners", "images"}));
   eval->add_option("--json", json_out, "write the report as JSON to this file (atomically)");
   eval->add_option("--trials", trials, "trials per case (overrides the file)")->check(CLI::PositiveNumber);
   eval->add_option("--seed", seed, "random seed (overrides the file)");

@@ -344,14 +344,23 @@ OnlineResult OnlineCalibrator::Impl::solve(std::vector<detect::CornerObservation
       r.jaw_opening_m = opening;
       return hold(r, std::string("degenerate corners: ") + selfview::to_string(fit.status), stamp);
     }
+    if (idx.size() < 5) break;
+    // Leave one out: each corner against the pose the others give (a bad
+    // corner pulls the joint fit towards itself and hides in its residual).
     size_t worst = 0;
     double worst_err = -1.0;
     for (size_t k = 0; k < idx.size(); ++k) {
-      const auto p = project(cam, fit.cam_new_from_cam * in_base[k]);
+      std::vector<Eigen::Vector3d> ib;
+      std::vector<Eigen::Vector2d> pk;
+      for (size_t l = 0; l < idx.size(); ++l)
+        if (l != k) ib.push_back(in_base[l]), pk.push_back(px[l]);
+      const MotionEstimate loo = refine_motion(cam, ib, pk, io, fit.cam_new_from_cam);
+      if (loo.status != MotionStatus::kOk && loo.status != MotionStatus::kNotConverged) continue;
+      const auto p = project(cam, loo.cam_new_from_cam * in_base[k]);
       const double e = p ? (*p - px[k]).norm() : std::numeric_limits<double>::infinity();
       if (e > worst_err) worst_err = e, worst = k;
     }
-    if (worst_err <= opt.max_reprojection_px || idx.size() < 5) break;
+    if (worst_err <= opt.max_reprojection_px) break;
     auto& bad = corners[idx[worst]];
     bad.visible = false;
     bad.reason = "gated: " + std::to_string(worst_err) + " px from the pose of the other corners";

@@ -326,3 +326,22 @@ std::string format_table(const ImageEvaluation& e) {
 }
 
 }  // namespace selfview::online
+
+#include <iostream>
+
+#include "selfview/io.h"
+
+namespace selfview::online {
+
+int run_evaluate_images(const Scenario& s, std::optional<int> trials, std::optional<std::uint64_t> seed,
+                        const std::string& json_out, bool quiet) {
+  ImageEvaluationOptions o;
+  o.trials = trials;
+  o.seed = seed;
+  const ImageEvaluation e = evaluate_images(s, o);
+  if (!json_out.empty()) write_file_atomic(json_out, to_json(e).dump(2) + "\n");
+  if (!quiet) std::cout << format_table(e);
+  return 0;
+}
+
+}  // namespace selfview::online

@@ -4,6 +4,7 @@
 #include <limits>
 
 #include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
 
 namespace selfview::online {
 
@@ -90,7 +91,10 @@ MotionOpeningEstimate refine_motion_and_opening(const CameraModel& cam, const Ei
     if (llt.info() != Eigen::Success) return 0.0;
     *x = dinv.asDiagonal() * llt.solve(dinv.asDiagonal() * g7);
     Ninv = dinv.asDiagonal() * llt.solve(Matrix7d::Identity()) * dinv.asDiagonal();
-    return llt.rcond();
+    // Reciprocal condition number of the equilibrated matrix (eigenvalues:
+    // exact for a symmetric matrix, and no estimator warning at 7x7).
+    const Vector7d ev = Eigen::SelfAdjointEigenSolver<Matrix7d>(Ns, Eigen::EigenvaluesOnly).eigenvalues();
+    return ev(6) > 0.0 ? std::max(0.0, ev(0)) / ev(6) : 0.0;
   };
   double last_step = std::numeric_limits<double>::infinity();
   for (int it = 0; it < options.max_iterations; ++it) {

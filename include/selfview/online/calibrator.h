@@ -79,11 +79,13 @@ struct OnlineOptions {
   int min_recalibration_corners = 4;
 
   // --- gates ---------------------------------------------------------------
-  /// A corner farther than this from its prediction is rejected (pixels).
-  double max_prediction_offset_px = 25.0;
-  /// After the solve, the corner worst explained by the fitted pose is
-  /// rejected while its reprojection error exceeds this (pixels) and at least
-  /// 4 corners remain; then the solve is repeated.
+  /// A corner farther than this from its prediction is rejected (pixels):
+  /// only gross outliers, since a sudden drift legitimately moves every
+  /// corner (the extractor's own search ends at 64 px).
+  double max_prediction_offset_px = 100.0;
+  /// With 5 or more corners: each is compared with the pose the others give
+  /// (leave one out); the worst is rejected while its error exceeds this
+  /// (pixels), and the solve is repeated.
   double max_reprojection_px = 0.6;
   /// A frame whose final reprojection rms still exceeds this is held
   /// (pixels): the corners do not fit the rigid fingertip model.

@@ -68,4 +68,9 @@ std::string format_table(const ImageEvaluation& e);
 /// E[max of n |N(0,1)|] (the expected largest absolute error of n trials).
 double expected_max_abs_normal(int n);
 
+/// `selfview evaluate SCENARIO --mode images`: runs, writes the JSON (if
+/// json_out is not empty, atomically), prints the table unless quiet.
+int run_evaluate_images(const Scenario& s, std::optional<int> trials, std::optional<std::uint64_t> seed,
+                        const std::string& json_out, bool quiet);
+
 }  // namespace selfview::online
