@@ -26,6 +26,8 @@ if(SELFVIEW_BUILD_TESTS)
   target_link_libraries(test_online_pose selfview_online)
   selfview_add_gtest(test_online_calibrator test/test_online_calibrator.cpp)
   target_link_libraries(test_online_calibrator selfview_online)
+  selfview_add_gtest(test_online_cli test/test_online_cli.cpp)
+  add_dependencies(test_online_cli selfview)
 endif()
 
 if(SELFVIEW_ROS)

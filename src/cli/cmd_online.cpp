@@ -230,7 +230,7 @@ cv::Mat plot_sweep(const std::vector<double>& x_mm, const std::map<std::string, 
   double lo = 1e9, hi = 0.0;
   for (const auto& [name, v] : err_mm)
     for (double e : v)
-      if (e > 0.0) lo = std::min(lo, e), hi = std::max(hi, e);
+      if (std::isfinite(e) && e > 0.0) lo = std::min(lo, e), hi = std::max(hi, e);
   lo = std::pow(10.0, std::floor(std::log10(std::max(lo, 1e-4))));
   hi = std::pow(10.0, std::ceil(std::log10(std::max(hi, lo * 10))));
   const double xmax = x_mm.empty() ? 1.0 : std::max(1e-9, x_mm.back());
@@ -265,8 +265,10 @@ cv::Mat plot_sweep(const std::vector<double>& x_mm, const std::map<std::string, 
     if (it == err_mm.end()) continue;
     const cv::Scalar c = colours[li % 10];
     for (size_t i = 0; i + 1 < x_mm.size(); ++i)
-      cv::line(img, px(x_mm[i], it->second[i]), px(x_mm[i + 1], it->second[i + 1]), c, 2, cv::LINE_AA);
-    for (size_t i = 0; i < x_mm.size(); ++i) cv::circle(img, px(x_mm[i], it->second[i]), 3, c, -1, cv::LINE_AA);
+      if (std::isfinite(it->second[i]) && std::isfinite(it->second[i + 1]))
+        cv::line(img, px(x_mm[i], it->second[i]), px(x_mm[i + 1], it->second[i + 1]), c, 2, cv::LINE_AA);
+    for (size_t i = 0; i < x_mm.size(); ++i)
+      if (std::isfinite(it->second[i])) cv::circle(img, px(x_mm[i], it->second[i]), 3, c, -1, cv::LINE_AA);
     const cv::Point lp(W - R + 20, T + 20 + 24 * li);
     cv::line(img, lp, lp + cv::Point(30, 0), c, 2, cv::LINE_AA);
     cv::putText(img, name, lp + cv::Point(38, 5), cv::FONT_HERSHEY_SIMPLEX, 0.5, black, 1, cv::LINE_AA);
@@ -275,19 +277,32 @@ cv::Mat plot_sweep(const std::vector<double>& x_mm, const std::map<std::string, 
   if (crossover_mm > 0.0) {
     for (int y = T; y < H - B; y += 12)
       cv::line(img, cv::Point(px(crossover_mm, lo).x, y), cv::Point(px(crossover_mm, lo).x, y + 6), black, 1);
-    cv::putText(img, "4P-U = 4P-R", cv::Point(px(crossover_mm, lo).x + 5, T + 15), cv::FONT_HERSHEY_SIMPLEX, 0.45,
+    cv::putText(img, "4P-U = 1.41 x 4P-R", cv::Point(px(crossover_mm, lo).x + 5, T + 15), cv::FONT_HERSHEY_SIMPLEX, 0.45,
                 black, 1, cv::LINE_AA);
   }
   return img;
 }
 
-/// The first displacement where a's error exceeds b's (linear interpolation), or -1.
+/// The switching point of an update `a` against a recalibration `b`: the
+/// displacement from which on a's error stays above sqrt(2) times b's (its
+/// own linearisation error then exceeds the measurement noise both share),
+/// linearly interpolated; -1 if never within the sweep. NaN entries (no
+/// estimate) are skipped.
 double crossover(const std::vector<double>& x, const std::vector<double>& a, const std::vector<double>& b) {
-  for (size_t i = 1; i < x.size(); ++i) {
-    const double d0 = a[i - 1] - b[i - 1], d1 = a[i] - b[i];
-    if (d0 <= 0.0 && d1 > 0.0) return x[i - 1] + (x[i] - x[i - 1]) * (-d0) / (d1 - d0);
-  }
-  return -1.0;
+  const double k = std::sqrt(2.0);
+  std::vector<size_t> ok;
+  for (size_t i = 0; i < x.size(); ++i)
+    if (std::isfinite(a[i]) && std::isfinite(b[i])) ok.push_back(i);
+  if (ok.empty()) return -1.0;
+  // The last point at or below the threshold; beyond it a stays above.
+  long last_below = -1;
+  for (size_t j = 0; j < ok.size(); ++j)
+    if (a[ok[j]] <= k * b[ok[j]]) last_below = long(j);
+  if (last_below == long(ok.size()) - 1) return -1.0;
+  if (last_below < 0) return x[ok[0]];
+  const size_t i0 = ok[size_t(last_below)], i1 = ok[size_t(last_below) + 1];
+  const double d0 = a[i0] - k * b[i0], d1 = a[i1] - k * b[i1];
+  return x[i0] + (x[i1] - x[i0]) * (-d0) / (d1 - d0);
 }
 
 }  // namespace
@@ -315,6 +330,7 @@ SELFVIEW_CLI_COMMAND(online_sweep) {
     const selfview::Scenario s = selfview::load_scenario(a->scenario);
     std::vector<double> x;
     std::map<std::string, std::vector<double>> err;
+    std::map<std::string, std::vector<int>> failures;
     std::vector<std::string> order;
     // Per case, the motion (eq 14) a TCP displacement stands for.
     std::vector<double> delta_per_mm, d_per_mm;
@@ -338,8 +354,15 @@ SELFVIEW_CLI_COMMAND(online_sweep) {
       if (order.empty()) order = ev.truth.method_order;
       for (const auto& name : ev.truth.method_order) {
         double ss = 0.0;
-        for (const auto& cr : ev.truth.cases) ss += cr.methods.at(name).rms.squaredNorm();
-        err[name].push_back(std::sqrt(ss / double(ev.truth.cases.size())) * 1e3);
+        int n = 0, failed = 0;
+        for (const auto& cr : ev.truth.cases) {
+          const auto& st = cr.methods.at(name);
+          ss += st.rms.squaredNorm() * st.count;
+          n += st.count;
+          failed += st.failures;
+        }
+        err[name].push_back(n > 0 ? std::sqrt(ss / n) * 1e3 : std::nan(""));
+        failures[name].push_back(failed);
       }
       std::printf("%5.2f mm:", mm);
       for (const char* n : {"4P-U", "4P-E", "4P-I", "4P-R"})
@@ -364,6 +387,8 @@ SELFVIEW_CLI_COMMAND(online_sweep) {
     nlohmann::json j = {{"scenario", s.name},
                         {"tcp_displacement_mm", x},
                         {"rms_tcp_error_mm", err},
+                        {"failures", failures},
+                        {"trials_per_point", a->trials * int(s.cases.size())},
                         {"crossover_mm", {{"4P-U", x_u}, {"4P-E", x_e}, {"4P-I", x_i}}},
                         {"derived", {{"update_limit_deg", opt.update_limit_deg},
                                      {"update_limit_mm", opt.update_limit_mm},
@@ -383,8 +408,9 @@ SELFVIEW_CLI_COMMAND(online_sweep) {
       std::snprintf(note, sizeof note,
                     "On-line calibrator defaults (OnlineOptions, include/selfview/online/calibrator.h).\n"
                     "Limits derived by `selfview sweep %s --max-mm %g --steps %d --trials %d`:\n"
-                    "the paper's 4P update's TCP error exceeds the 4P ViSP recalibration's at %.2f mm of\n"
-                    "TCP displacement (exact update: %.2f, iterated: %.2f; -1 = never within the sweep);\n"
+                    "the paper's 4P update's TCP error stays above sqrt(2) x the 4P ViSP recalibration's from\n"
+                    "%.2f mm of TCP displacement on (exact update: %.2f, iterated: %.2f; -1 = never within\n"
+                    "the sweep): its linearisation error then exceeds the corner noise's share;\n"
                     "update below 0.9x, recalibrate beyond 1.1x of it, expressed as eq 14's delta and d.",
                     a->scenario.c_str(), a->max_mm, a->steps, a->trials, x_u, x_e, x_i);
       selfview::write_file_atomic(a->config_out, selfview::online::online_options_yaml(opt, note));

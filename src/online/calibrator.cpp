@@ -1,5 +1,6 @@
 #include "selfview/online/calibrator.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -131,6 +132,24 @@ struct OnlineCalibrator::Impl {
   bool filter(const Measurement& m, double stamp, Measurement* out);
 };
 
+std::vector<detect::CornerObservation> extract_or_acquire(const cv::Mat& grey, const CameraModel& cam,
+                                                          const std::vector<detect::CornerModel>& models,
+                                                          const Eigen::Isometry3d& predicted,
+                                                          const OnlineOptions& opt) {
+  auto corners = detect::extract_corners(grey, cam, models, predicted, opt.corners);
+  const auto count = [](const std::vector<detect::CornerObservation>& c) {
+    return int(std::count_if(c.begin(), c.end(), [](const detect::CornerObservation& o) { return o.visible; }));
+  };
+  if (!opt.acquire_when_lost || count(corners) >= opt.min_recalibration_corners) return corners;
+  auto acquired = detect::acquire_corners(grey, cam, models, predicted, opt.corners);
+  if (count(acquired) > count(corners)) {
+    for (auto& o : acquired)
+      if (o.visible) o.reason = "acquired in the whole image";
+    return acquired;
+  }
+  return corners;
+}
+
 OnlineCalibrator::OnlineCalibrator(const CameraModel& cam, std::vector<GripperPoint> gripper_points, Fingers fingers,
                                    const Eigen::Isometry3d& reference, OnlineOptions opt)
     : impl_(std::make_unique<Impl>()) {
@@ -179,7 +198,7 @@ OnlineResult OnlineCalibrator::process(const cv::Mat& grey, double stamp_s, std:
   if (grey.type() != CV_8UC1) throw std::invalid_argument("on-line calibrator: expected an 8-bit grey image");
   const double opening = impl_->opening_for(jaw_opening_m);
   const auto models = detect::corner_models(impl_->points_at(opening), impl_->fingers_at(opening), impl_->estimate);
-  auto corners = detect::extract_corners(grey, impl_->cam, models, impl_->estimate, impl_->opt.corners);
+  auto corners = extract_or_acquire(grey, impl_->cam, models, impl_->estimate, impl_->opt);
   OnlineResult r = impl_->solve(std::move(corners), stamp_s, jaw_opening_m);
   r.time_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   impl_->last.time_ms = r.time_ms;

@@ -23,6 +23,26 @@ double expected_max_abs_normal(int n) {
 
 namespace {
 
+/// The CRLB of the TCP (camera frame) for independent corner noise with
+/// standard deviations (su, sv) along the image axes: the Fisher information
+/// J^T W J with W = diag(1/su^2, 1/sv^2) per corner (crlb_tcp_covariance in
+/// differential.h is the isotropic case).
+std::optional<Eigen::Matrix3d> crlb_tcp_anisotropic(const CameraModel& cam, const Eigen::Isometry3d& T,
+                                                    const std::vector<Eigen::Vector3d>& g, double su, double sv) {
+  if (g.size() < 3 || !(su > 0.0) || !(sv > 0.0)) return std::nullopt;
+  std::vector<Eigen::Vector3d> pc;
+  for (const auto& p : g) pc.push_back(T * p);
+  const auto J = motion_jacobian(cam, Eigen::Isometry3d::Identity(), pc);
+  if (!J) return std::nullopt;
+  Eigen::VectorXd w(J->rows());
+  for (Eigen::Index i = 0; i < w.size(); i += 2) w(i) = 1.0 / (su * su), w(i + 1) = 1.0 / (sv * sv);
+  const Matrix6d F = J->transpose() * w.asDiagonal() * *J;
+  Matrix6d Finv;
+  Vector6d unused;
+  if (!(detail::solve_equilibrated(F, Vector6d::Zero(), &unused, &Finv) > 1e-14)) return std::nullopt;
+  return point_covariance(Finv, T.translation());
+}
+
 struct ImageMethod {
   std::string name, point_set;
   std::vector<int> points;
@@ -147,6 +167,7 @@ ImageEvaluation evaluate_images(const Scenario& scenario, const ImageEvaluationO
     };
     std::vector<Trial> trials;
     double sq = 0.0;
+    Eigen::Vector2d sq_uv = Eigen::Vector2d::Zero();
     int found = 0, visible = 0;
     for (int t = 0; t < cr.trials; ++t) {
       const sim::Disturbance d = sim.draw_disturbance(ci, rng, opt.disturbance_scale);
@@ -159,11 +180,12 @@ ImageEvaluation evaluate_images(const Scenario& scenario, const ImageEvaluationO
       const auto models = detect::corner_models(s.gripper_points, s.fingers, reference);
       for (int k = 0; k < ev.filter_frames; ++k) {
         const sim::Frame f = sim.render(sim.online_shot(rng(), d));
-        auto obs = detect::extract_corners(f.image, s.camera, models, reference);
+        auto obs = extract_or_acquire(f.image, s.camera, models, reference, OnlineOptions{});
         for (size_t i = 0; i < obs.size(); ++i) {
           visible += f.truth.corners[i].visible;
           if (obs[i].visible && f.truth.corners[i].visible) {
             sq += (obs[i].px - f.truth.corners[i].px).squaredNorm();
+            sq_uv += (obs[i].px - f.truth.corners[i].px).cwiseAbs2();
             ++found;
           }
         }
@@ -201,7 +223,10 @@ ImageEvaluation evaluate_images(const Scenario& scenario, const ImageEvaluationO
       }
     }
     const double sigma = found ? std::sqrt(sq / (2.0 * found)) : s.corner_sigma_px;
+    const Eigen::Vector2d sigma_uv =
+        found ? Eigen::Vector2d((sq_uv / double(found)).cwiseSqrt()) : Eigen::Vector2d(sigma, sigma);
     ev.corner_sigma_px.push_back(sigma);
+    ev.corner_sigma_uv_px.push_back(sigma_uv);
     ev.corners_found.push_back(found);
     ev.corners_visible.push_back(visible);
     sigma_all += sq;
@@ -216,7 +241,7 @@ ImageEvaluation evaluate_images(const Scenario& scenario, const ImageEvaluationO
       Eigen::Vector3d var = Eigen::Vector3d::Zero();
       int n = 0;
       for (const auto& tr : trials) {
-        const auto cov = crlb_tcp_covariance(s.camera, tr.truth, pts, sigma);
+        const auto cov = crlb_tcp_anisotropic(s.camera, tr.truth, pts, sigma_uv.x(), sigma_uv.y());
         if (cov) var += cov->diagonal(), ++n;
       }
       if (n) cr.crlb_m[set] = crp.crlb_m[set] = (var / n).cwiseSqrt();
@@ -281,6 +306,7 @@ nlohmann::json to_json(const ImageEvaluation& e) {
   for (size_t i = 0; i < j["cases"].size(); ++i) {
     j["cases"][i]["against_paper_reference"] = ref["cases"][i]["methods"];
     j["cases"][i]["corner_noise"] = {{"sigma_px", e.corner_sigma_px[i]},
+                                     {"sigma_uv_px", {e.corner_sigma_uv_px[i].x(), e.corner_sigma_uv_px[i].y()}},
                                      {"found", e.corners_found[i]},
                                      {"visible", e.corners_visible[i]}};
     j["cases"][i]["targets"] = {{"cells", e.targets[i].cells},
@@ -300,8 +326,8 @@ std::string format_table(const ImageEvaluation& e) {
   o << line;
   for (size_t i = 0; i < e.truth.cases.size(); ++i) {
     const CaseReport& c = e.paper_reference.cases[i];
-    std::snprintf(line, sizeof line, "\n%s against the paper's reference (PCC on the disturbed camera); corner noise %.3f px\n",
-                  c.name.c_str(), e.corner_sigma_px[i]);
+    std::snprintf(line, sizeof line, "\n%s against the paper's reference (PCC on the disturbed camera); corner noise (u, v) %.3f %.3f px\n",
+                  c.name.c_str(), e.corner_sigma_uv_px[i].x(), e.corner_sigma_uv_px[i].y());
     o << line;
     for (const auto& name : e.paper_reference.method_order) {
       const AxisStats& s = c.methods.at(name);

@@ -117,6 +117,10 @@ struct OnlineOptions {
 
   /// The corner extractor's settings.
   detect::CornerOptions corners;
+  /// When the search around the prediction finds fewer corners than a
+  /// recalibration needs, search the whole image (detect::acquire_corners,
+  /// tens of milliseconds) before holding.
+  bool acquire_when_lost = true;
 
   /// Throws std::invalid_argument naming the offending option.
   void validate() const;
@@ -204,5 +208,13 @@ class OnlineCalibrator {
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
+
+/// The calibrator's corner search: extract_corners around the prediction,
+/// then acquire_corners in the whole image when that finds fewer corners
+/// than a recalibration needs and opt.acquire_when_lost is set.
+std::vector<detect::CornerObservation> extract_or_acquire(const cv::Mat& grey, const CameraModel& cam,
+                                                          const std::vector<detect::CornerModel>& models,
+                                                          const Eigen::Isometry3d& predicted,
+                                                          const OnlineOptions& opt);
 
 }  // namespace selfview::online

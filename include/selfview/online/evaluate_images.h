@@ -11,7 +11,8 @@
 //   4. compare each method's TCP with the ground truth, and with the paper's
 //      own reference: the off-line PCC repeated on the disturbed camera.
 // The report has the JSON shape of the points mode (evaluate.h to_json),
-// with the CRLB for the corner noise measured on these frames.
+// with the CRLB for the corner noise measured on these frames (rms of the
+// extracted corners against the renderer's truth, per image axis).
 #pragma once
 
 #include <cstdint>
@@ -53,6 +54,8 @@ struct ImageEvaluation {
   Eigen::Vector3d offline_tcp_error_m = Eigen::Vector3d::Zero();
   /// Measured corner noise per case (rms per image axis over found corners), px.
   std::vector<double> corner_sigma_px;
+  /// The same per image axis (u, v); the CRLB uses these.
+  std::vector<Eigen::Vector2d> corner_sigma_uv_px;
   std::vector<int> corners_found, corners_visible;
   std::vector<CaseTargets> targets;
   int filter_frames = 0;
