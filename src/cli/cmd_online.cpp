@@ -404,7 +404,7 @@ SELFVIEW_CLI_COMMAND(online_sweep) {
       selfview::write_file_atomic(a->png, std::string(buf.begin(), buf.end()));
     }
     if (!a->config_out.empty()) {
-      char note[512];
+      char note[1024];
       std::snprintf(note, sizeof note,
                     "On-line calibrator defaults (OnlineOptions, include/selfview/online/calibrator.h).\n"
                     "Limits derived by `selfview sweep %s --max-mm %g --steps %d --trials %d`:\n"

@@ -94,7 +94,7 @@ OnlineOptions options_for(const ImageMethod& m, double sigma_px) {
   o.sigma_px = sigma_px;
   o.filter = m.filtered;
   o.filter_time_constant_s = 1e3;  // a static drift: keep every frame
-  o.max_prediction_offset_px = 60.0;
+  o.max_prediction_offset_px = 1e9;  // the extractor already searched; the sweep goes beyond 100 px
   if (m.recalibrate) {
     o.update_limit_deg = o.update_limit_mm = o.recalibrate_limit_deg = o.recalibrate_limit_mm = 0.0;
   } else {

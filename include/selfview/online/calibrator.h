@@ -66,13 +66,17 @@ UpdateMethod parse_update_method(const std::string& s);
 struct OnlineOptions {
   // --- update vs recalibration (eq 14, motion relative to the base) -------
   /// Update while delta <= update_limit_deg and d <= update_limit_mm.
-  double update_limit_deg = 0.5;
-  double update_limit_mm = 3.0;
+  /// d is eq 14's: the translation of the camera motion (its optical
+  /// centre's displacement), not the TCP's. Defaults: config/online.yaml as
+  /// `selfview sweep` derived it on the paper's scenario (rounded): the
+  /// paper's first-order update stops paying beyond about 2 mm at the TCP.
+  double update_limit_deg = 0.83;
+  double update_limit_mm = 0.39;
   /// Recalibrate when delta > recalibrate_limit_deg or d > recalibrate_limit_mm.
   /// Between the two limits the previous mode is kept (hysteresis). Must be
   /// >= the update limits.
-  double recalibrate_limit_deg = 0.7;
-  double recalibrate_limit_mm = 4.0;
+  double recalibrate_limit_deg = 1.01;
+  double recalibrate_limit_mm = 0.47;
   UpdateMethod update_method = UpdateMethod::kIterated;
   RecalibrationMethod recalibration_method = RecalibrationMethod::kVisp;
   /// Recalibration needs at least this many coplanar corners (>= 4).
