@@ -337,6 +337,8 @@ TEST(OnlineCalibratorImages, RenderedFramesFromTheReference) {
     ASSERT_TRUE(r.measured) << "frame " << k << ": " << r.reason;
     EXPECT_GE(r.corners_used, 4);
     EXPECT_LT(tcp_error_mm(r, f.truth.shot.cam_from_gripper), 0.1) << "frame " << k;
+    // The 2-degree drift is beyond the default limits: one recalibration, then updates.
+    EXPECT_EQ(r.mode, k == 0 ? OnlineMode::kRecalibrate : OnlineMode::kUpdate) << "frame " << k;
     EXPECT_GT(r.time_ms, 0.0);
     EXPECT_EQ(r.corners.size(), S().gripper_points.size());
   }

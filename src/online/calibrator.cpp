@@ -294,10 +294,10 @@ OnlineResult OnlineCalibrator::Impl::solve(std::vector<detect::CornerObservation
   if (!first_stamp_s) first_stamp_s = stamp;
   OnlineResult r;
   r.stamp_s = stamp;
-  double opening = opening_for(jaw_given);
   if (jaw_given && !(std::isfinite(*jaw_given) && *jaw_given > 0.0))
     throw std::invalid_argument("on-line calibrator: the jaw opening must be finite and > 0, got " +
                                 std::to_string(*jaw_given));
+  double opening = opening_for(jaw_given);
   std::vector<Eigen::Vector3d> g = points_for_opening(points, fingers.opening_m, opening);
 
   // Gate 1: consistent with the prediction from the current estimate.
@@ -353,6 +353,11 @@ OnlineResult OnlineCalibrator::Impl::solve(std::vector<detect::CornerObservation
         g = points_for_opening(points, fingers.opening_m, opening);
         in_base.clear();
         for (size_t i : idx) in_base.push_back(base * g[i]);
+      } else {
+        // The opening is not observable from these corners (e.g. ill-conditioned
+        // with the rectangle alone at this view): keep the last one.
+        fit = refine_motion(cam, in_base, px, io, start);
+        if (fit.status == MotionStatus::kNotConverged) fit.status = MotionStatus::kOk;
       }
     } else {
       fit = refine_motion(cam, in_base, px, io, start);
