@@ -39,7 +39,7 @@ find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
 if(SELFVIEW_ROS)
   catkin_package(
     INCLUDE_DIRS include
-    LIBRARIES selfview_core selfview_detect selfview_calib
+    LIBRARIES selfview_core selfview_detect selfview_calib selfview_online
     CATKIN_DEPENDS roscpp
     DEPENDS EIGEN3 YAML_CPP OpenCV)
   message(STATUS "selfview: building as a catkin package")
@@ -125,6 +125,9 @@ endif()
 
 # Off-line calibration (issue #5): library selfview_calib, its commands and tests.
 include(cmake/calib.cmake)
+
+# On-line calibration from images (issue 6): library, CLI commands, tests, benchmarks.
+include(cmake/online.cmake)
 
 # --- benchmarks ----------------------------------------------------------------
 if(SELFVIEW_BUILD_BENCHMARKS)

@@ -16,6 +16,7 @@
 #include "commands.h"
 #include "selfview/evaluate.h"
 #include "selfview/calib/evaluate_offline.h"
+#include "selfview/online/evaluate_images.h"
 #include "selfview/io.h"
 #include "selfview/scenario.h"
 #include "selfview/detect/corners.h"
@@ -47,6 +48,7 @@ int run_evaluate(const std::string& scenario_path, const std::string& mode, cons
     if (!quiet) std::cout << selfview::calib::format_table(ev);
     return 0;
   }
+  if (mode == "images") return selfview::online::run_evaluate_images(s, trials, seed, json_out, quiet);
   if (mode == "corners") {
     selfview::detect::CornerEvaluationOptions co;
     if (trials) co.frames = *trials;
@@ -227,8 +229,9 @@ int main(int argc, char** argv) {
                    "points: the on-line methods on simulated corner observations; "
                    "corners: the corner extractor on rendered images (--trials = frames per row); "
                    "offline: camera and PCC hand-eye calibration on rendered images (--sigma-px = the corner noise "
-                   "the covariance assumes)")
-      ->check(CLI::IsMember({"points", "corners", "offline"}));
+                   "the covariance assumes); "
+                   "images: the on-line methods on rendered images (the paper's protocol)")
+      ->check(CLI::IsMember({"points", "corners", "offline", "images"}));
   eval->add_option("--json", json_out, "write the report as JSON to this file (atomically)");
   eval->add_option("--trials", trials, "trials per case (overrides the file)")->check(CLI::PositiveNumber);
   eval->add_option("--seed", seed, "random seed (overrides the file)");
