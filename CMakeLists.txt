@@ -123,6 +123,9 @@ if(SELFVIEW_BUILD_TESTS)
   add_dependencies(test_evaluate selfview)
 endif()
 
+# The V4L2 grabber, the node's sources and (with catkin) the ROS node: issue 7.
+include(cmake/ros.cmake)
+
 # --- benchmarks ----------------------------------------------------------------
 if(SELFVIEW_BUILD_BENCHMARKS)
   find_package(benchmark QUIET)

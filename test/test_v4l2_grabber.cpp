@@ -1,0 +1,336 @@
+// The V4L2 grabber against a fake device at the ioctl boundary: format
+// negotiation (and its error), the buffer ring's order, EINTR retry, the poll
+// timeout, pixel-format conversion, timestamps, unplug and reconnect.
+#include <gtest/gtest.h>
+
+#include <time.h>
+
+#include <chrono>
+#include <cmath>
+#include <random>
+
+#include <opencv2/imgcodecs.hpp>
+
+#include "fake_v4l2_device.h"
+#include "selfview/v4l2/grabber.h"
+
+namespace selfview::v4l2 {
+namespace {
+
+using testing::FakeFormat;
+using testing::FakeFrame;
+using testing::FakeV4l2Device;
+
+constexpr std::uint32_t kW = 64, kH = 48;
+
+timeval monotonic_now() {
+  timespec t{};
+  clock_gettime(CLOCK_MONOTONIC, &t);
+  return timeval{t.tv_sec, t.tv_nsec / 1000};
+}
+
+/// A GREY frame whose every pixel encodes `tag` plus its position (so content and stride errors show).
+FakeFrame grey_frame(int tag, std::uint32_t bpl = kW) {
+  FakeFrame f;
+  f.bytes.assign(static_cast<size_t>(bpl) * kH, 0xEE);
+  for (std::uint32_t y = 0; y < kH; ++y)
+    for (std::uint32_t x = 0; x < kW; ++x) f.bytes[y * bpl + x] = static_cast<std::uint8_t>((tag * 7 + x + 3 * y) & 0xff);
+  f.timestamp = monotonic_now();
+  return f;
+}
+
+std::uint8_t expected_pixel(int tag, int x, int y) { return static_cast<std::uint8_t>((tag * 7 + x + 3 * y) & 0xff); }
+
+GrabberOptions options(PixelFormat pf = PixelFormat::kGrey) {
+  GrabberOptions o;
+  o.device = "/dev/fake0";
+  o.width = kW;
+  o.height = kH;
+  o.pixel_format = pf;
+  o.buffers = 4;
+  o.timeout_ms = 100;
+  o.reconnect_initial_s = 0.02;
+  o.reconnect_max_s = 0.08;
+  return o;
+}
+
+TEST(V4l2Grabber, NegotiatesTheAskedFormatAndStreams) {
+  auto dev = std::make_shared<FakeV4l2Device>(std::vector<FakeFormat>{{V4L2_PIX_FMT_YUYV, 320, 240}, {V4L2_PIX_FMT_GREY, kW, kH}});
+  Grabber g(dev, options());
+  g.open();
+  EXPECT_TRUE(g.is_open());
+  EXPECT_TRUE(dev->streaming());
+  EXPECT_EQ(g.width(), static_cast<int>(kW));
+  EXPECT_EQ(g.height(), static_cast<int>(kH));
+  EXPECT_EQ(g.ring_size(), 4u);
+  EXPECT_EQ(dev->mapped(), 4);
+  EXPECT_EQ(dev->requested_timeperframe_den, 30000u);  // 30 fps as 1000/30000
+}
+
+TEST(V4l2Grabber, AdjustedFormatIsAClearErrorListingWhatTheDeviceOffers) {
+  auto dev = std::make_shared<FakeV4l2Device>(std::vector<FakeFormat>{{V4L2_PIX_FMT_YUYV, 640, 480}, {V4L2_PIX_FMT_YUYV, 320, 240}});
+  Grabber g(dev, options(PixelFormat::kGrey));
+  try {
+    g.open();
+    FAIL() << "open() accepted a format the device does not offer";
+  } catch (const GrabberError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("/dev/fake0"), std::string::npos) << m;
+    EXPECT_NE(m.find("asked for GREY 64x48"), std::string::npos) << m;
+    EXPECT_NE(m.find("gave YUYV 640x480"), std::string::npos) << m;
+    EXPECT_NE(m.find("offers: YUYV 640x480 320x240"), std::string::npos) << m;
+  }
+  EXPECT_FALSE(g.is_open());
+  EXPECT_EQ(dev->open_fds(), 0) << "the device must be closed after a failed open";
+}
+
+TEST(V4l2Grabber, RefusedFormatIsAClearErrorToo) {
+  auto dev = std::make_shared<FakeV4l2Device>(std::vector<FakeFormat>{{V4L2_PIX_FMT_MJPEG, 1280, 720}});
+  dev->refuse_unknown_formats(true);
+  Grabber g(dev, options(PixelFormat::kYuyv));
+  try {
+    g.open();
+    FAIL();
+  } catch (const GrabberError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("VIDIOC_S_FMT YUYV 64x48 refused"), std::string::npos) << m;
+    EXPECT_NE(m.find("offers: MJPG 1280x720"), std::string::npos) << m;
+  }
+  EXPECT_EQ(dev->open_fds(), 0);
+}
+
+TEST(V4l2Grabber, MissingDeviceNamesIt) {
+  auto dev = std::make_shared<FakeV4l2Device>(std::vector<FakeFormat>{{V4L2_PIX_FMT_GREY, kW, kH}});
+  dev->unplug();
+  Grabber g(dev, options());
+  try {
+    g.open();
+    FAIL();
+  } catch (const GrabberError& e) {
+    EXPECT_NE(std::string(e.what()).find("/dev/fake0: cannot open"), std::string::npos) << e.what();
+  }
+}
+
+TEST(V4l2Grabber, RingIsUsedInOrderAndEveryBufferGoesBack) {
+  auto dev = std::make_shared<FakeV4l2Device>(std::vector<FakeFormat>{{V4L2_PIX_FMT_GREY, kW, kH}});
+  Grabber g(dev, options());
+  g.open();
+  for (int k = 0; k < 10; ++k) {
+    dev->push_frame(grey_frame(k));
+    GrabbedFrame f;
+    ASSERT_EQ(g.grab(f), GrabStatus::kFrame) << k;
+    EXPECT_EQ(f.buffer_index, k % 4);
+    EXPECT_EQ(f.sequence, static_cast<std::uint32_t>(k));
+    ASSERT_EQ(f.grey.type(), CV_8UC1);
+    ASSERT_EQ(f.grey.cols, static_cast<int>(kW));
+    // The frame owns its pixels: the ring buffer is reused later.
+    EXPECT_EQ(f.grey.at<std::uint8_t>(0, 0), expected_pixel(k, 0, 0));
+    EXPECT_EQ(f.grey.at<std::uint8_t>(kH - 1, kW - 1), expected_pixel(k, kW - 1, kH - 1));
+  }
+  // 4 initial QBUFs and one re-queue per frame, in order.
+  const auto& q = dev->queued();
+  ASSERT_EQ(q.size(), 14u);
+  for (size_t i = 0; i < q.size(); ++i) EXPECT_EQ(q[i], static_cast<int>(i % 4));
+}
+
+TEST(V4l2Grabber, FramesQueuedFasterThanReadComeOutInOrder) {
+  auto dev = std::make_shared<FakeV4l2Device>(std::vector<FakeFormat>{{V4L2_PIX_FMT_GREY, kW, kH}});
+  Grabber g(dev, options());
+  g.open();
+  for (int k = 0; k < 3; ++k) dev->push_frame(grey_frame(10 + k));
+  std::vector<cv::Mat> got;
+  for (int k = 0; k < 3; ++k) {
+    GrabbedFrame f;
+    ASSERT_EQ(g.grab(f), GrabStatus::kFrame);
+    got.push_back(f.grey);
+  }
+  for (int k = 0; k < 3; ++k) EXPECT_EQ(got[k].at<std::uint8_t>(5, 5), expected_pixel(10 + k, 5, 5));
+}
+
+TEST(V4l2Grabber, StrideIsHonoured) {
+  auto dev = std::make_shared<FakeV4l2Device>(std::vector<FakeFormat>{{V4L2_PIX_FMT_GREY, kW, kH, kW + 16}});
+  Grabber g(dev, options());
+  g.open();
+  EXPECT_EQ(g.bytes_per_line(), static_cast<int>(kW + 16));
+  dev->push_frame(grey_frame(3, kW + 16));
+  GrabbedFrame f;
+  ASSERT_EQ(g.grab(f), GrabStatus::kFrame);
+  for (int y = 0; y < static_cast<int>(kH); y += 7)
+    for (int x = 0; x < static_cast<int>(kW); x += 5) ASSERT_EQ(f.grey.at<std::uint8_t>(y, x), expected_pixel(3, x, y));
+}
+
+TEST(V4l2Grabber, EintrIsRetried) {
+  auto dev = std::make_shared<FakeV4l2Device>(std::vector<FakeFormat>{{V4L2_PIX_FMT_GREY, kW, kH}});
+  Grabber g(dev, options());
+  dev->inject_eintr(1);  // hits QUERYCAP
+  g.open();
+  dev->push_frame(grey_frame(1));
+  dev->inject_eintr(3);  // DQBUF, then again
+  GrabbedFrame f;
+  ASSERT_EQ(g.grab(f), GrabStatus::kFrame);
+  EXPECT_EQ(dev->eintr_seen(), 4);
+  EXPECT_EQ(f.grey.at<std::uint8_t>(1, 1), expected_pixel(1, 1, 1));
+}
+
+TEST(V4l2Grabber, TimeoutWithoutFrames) {
+  auto dev = std::make_shared<FakeV4l2Device>(std::vector<FakeFormat>{{V4L2_PIX_FMT_GREY, kW, kH}});
+  auto o = options();
+  o.timeout_ms = 60;
+  Grabber g(dev, o);
+  g.open();
+  GrabbedFrame f;
+  const auto t0 = std::chrono::steady_clock::now();
+  EXPECT_EQ(g.grab(f), GrabStatus::kTimeout);
+  const double dt = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_GE(dt, 0.055);
+  EXPECT_LT(dt, 1.0);
+  EXPECT_TRUE(g.is_open());
+  dev->push_frame(grey_frame(2));
+  EXPECT_EQ(g.grab(f), GrabStatus::kFrame);
+}
+
+TEST(V4l2Grabber, DamagedBufferIsDroppedAndRequeued) {
+  auto dev = std::make_shared<FakeV4l2Device>(std::vector<FakeFormat>{{V4L2_PIX_FMT_GREY, kW, kH}});
+  Grabber g(dev, options());
+  g.open();
+  FakeFrame bad = grey_frame(8);
+  bad.error = true;
+  dev->push_frame(bad);
+  dev->push_frame(grey_frame(9));
+  GrabbedFrame f;
+  ASSERT_EQ(g.grab(f), GrabStatus::kFrame);
+  EXPECT_EQ(f.grey.at<std::uint8_t>(2, 2), expected_pixel(9, 2, 2));
+  EXPECT_EQ(f.buffer_index, 1);
+  EXPECT_EQ(dev->queued().size(), 6u);  // 4 + both buffers back
+}
+
+TEST(V4l2Grabber, YuyvGivesTheLumaPlane) {
+  auto dev = std::make_shared<FakeV4l2Device>(std::vector<FakeFormat>{{V4L2_PIX_FMT_YUYV, kW, kH}});
+  Grabber g(dev, options(PixelFormat::kYuyv));
+  g.open();
+  FakeFrame fr;
+  fr.timestamp = monotonic_now();
+  fr.bytes.resize(2 * kW * kH);
+  for (std::uint32_t y = 0; y < kH; ++y)
+    for (std::uint32_t x = 0; x < kW; ++x) {
+      fr.bytes[2 * (y * kW + x)] = expected_pixel(4, x, y);
+      fr.bytes[2 * (y * kW + x) + 1] = 128;  // chroma
+    }
+  dev->push_frame(fr);
+  GrabbedFrame f;
+  ASSERT_EQ(g.grab(f), GrabStatus::kFrame);
+  for (int y = 0; y < static_cast<int>(kH); y += 3)
+    for (int x = 0; x < static_cast<int>(kW); x += 3) ASSERT_EQ(f.grey.at<std::uint8_t>(y, x), expected_pixel(4, x, y));
+}
+
+TEST(V4l2Grabber, MjpgIsDecodedToGrey) {
+  auto dev = std::make_shared<FakeV4l2Device>(std::vector<FakeFormat>{{V4L2_PIX_FMT_MJPEG, kW, kH}});
+  Grabber g(dev, options(PixelFormat::kMjpg));
+  g.open();
+  cv::Mat img(kH, kW, CV_8UC1);
+  for (int y = 0; y < img.rows; ++y)
+    for (int x = 0; x < img.cols; ++x) img.at<std::uint8_t>(y, x) = static_cast<std::uint8_t>(x < 32 ? 40 : 200);
+  std::vector<std::uint8_t> jpg;
+  ASSERT_TRUE(cv::imencode(".jpg", img, jpg, {cv::IMWRITE_JPEG_QUALITY, 95}));
+  FakeFrame fr;
+  fr.bytes = jpg;
+  fr.timestamp = monotonic_now();
+  dev->push_frame(fr);
+  GrabbedFrame f;
+  ASSERT_EQ(g.grab(f), GrabStatus::kFrame);
+  EXPECT_NEAR(f.grey.at<std::uint8_t>(20, 10), 40, 6);
+  EXPECT_NEAR(f.grey.at<std::uint8_t>(20, 50), 200, 6);
+}
+
+TEST(V4l2Grabber, BufferTimestampBecomesEpochTime) {
+  auto dev = std::make_shared<FakeV4l2Device>(std::vector<FakeFormat>{{V4L2_PIX_FMT_GREY, kW, kH}});
+  Grabber g(dev, options());
+  g.open();
+  FakeFrame fr = grey_frame(0);
+  // Captured 250 ms ago on the monotonic clock.
+  timespec now{};
+  clock_gettime(CLOCK_MONOTONIC, &now);
+  const double mono = static_cast<double>(now.tv_sec) + 1e-9 * now.tv_nsec - 0.250;
+  fr.timestamp.tv_sec = static_cast<time_t>(std::floor(mono));
+  fr.timestamp.tv_usec = static_cast<suseconds_t>(std::lround((mono - std::floor(mono)) * 1e6));
+  if (fr.timestamp.tv_usec >= 1000000) {
+    fr.timestamp.tv_sec += 1;
+    fr.timestamp.tv_usec -= 1000000;
+  }
+  dev->push_frame(fr);
+  GrabbedFrame f;
+  ASSERT_EQ(g.grab(f), GrabStatus::kFrame);
+  EXPECT_NEAR(f.monotonic_s, mono, 2e-6);
+  timespec real{};
+  clock_gettime(CLOCK_REALTIME, &real);
+  const double epoch_now = static_cast<double>(real.tv_sec) + 1e-9 * real.tv_nsec;
+  EXPECT_NEAR(epoch_now - f.stamp_s, 0.250, 0.02);
+}
+
+TEST(V4l2Grabber, UnplugThenReconnectWithBackoff) {
+  auto dev = std::make_shared<FakeV4l2Device>(std::vector<FakeFormat>{{V4L2_PIX_FMT_GREY, kW, kH}});
+  Grabber g(dev, options());
+  g.open();
+  dev->push_frame(grey_frame(0));
+  GrabbedFrame f;
+  ASSERT_EQ(g.grab(f), GrabStatus::kFrame);
+
+  dev->unplug();
+  EXPECT_EQ(g.grab(f), GrabStatus::kDisconnected);
+  EXPECT_FALSE(g.is_open());
+  EXPECT_EQ(dev->open_fds(), 0) << "a lost device must be closed (RAII)";
+  EXPECT_EQ(dev->mapped(), 0);
+  EXPECT_EQ(g.disconnects(), 1);
+
+  // While it is gone, grab() keeps returning kDisconnected, retrying with a
+  // doubling back-off capped at reconnect_max_s.
+  const auto t0 = std::chrono::steady_clock::now();
+  const int attempts0 = dev->open_attempts();
+  while (std::chrono::steady_clock::now() - t0 < std::chrono::milliseconds(400))
+    EXPECT_EQ(g.grab(f), GrabStatus::kDisconnected);
+  const int attempts = dev->open_attempts() - attempts0;
+  // 0.02 + 0.04 + 0.08 + 0.08 ... s: about 6 attempts in 0.4 s; without back-off it would be hundreds.
+  EXPECT_GE(attempts, 3);
+  EXPECT_LE(attempts, 8);
+  EXPECT_NEAR(g.backoff_s(), 0.08, 1e-12);
+  EXPECT_NE(g.last_error().find("cannot open"), std::string::npos) << g.last_error();
+  const auto& times = dev->open_attempt_times;
+  ASSERT_GE(times.size(), 4u);
+  const double gap_last = std::chrono::duration<double>(times.back() - times[times.size() - 2]).count();
+  EXPECT_GE(gap_last, 0.075);
+
+  dev->replug();
+  dev->push_frame(grey_frame(5));
+  GrabStatus s = GrabStatus::kDisconnected;
+  for (int i = 0; i < 20 && s != GrabStatus::kFrame; ++i) s = g.grab(f);
+  ASSERT_EQ(s, GrabStatus::kFrame);
+  EXPECT_TRUE(g.is_open());
+  EXPECT_EQ(g.reconnects(), 1);
+  EXPECT_EQ(f.grey.at<std::uint8_t>(3, 3), expected_pixel(5, 3, 3));
+  EXPECT_NEAR(g.backoff_s(), 0.02, 1e-12) << "back-off resets after a reconnect";
+}
+
+TEST(V4l2Grabber, ClosesOnDestruction) {
+  auto dev = std::make_shared<FakeV4l2Device>(std::vector<FakeFormat>{{V4L2_PIX_FMT_GREY, kW, kH}});
+  {
+    Grabber g(dev, options());
+    g.open();
+    EXPECT_EQ(dev->open_fds(), 1);
+  }
+  EXPECT_EQ(dev->open_fds(), 0);
+  EXPECT_EQ(dev->mapped(), 0);
+}
+
+TEST(V4l2Grabber, OptionsAreChecked) {
+  EXPECT_THROW(parse_pixel_format("RGB3"), std::invalid_argument);
+  EXPECT_EQ(parse_pixel_format("yuyv"), PixelFormat::kYuyv);
+  EXPECT_EQ(parse_pixel_format("MJPG"), PixelFormat::kMjpg);
+  auto dev = std::make_shared<FakeV4l2Device>(std::vector<FakeFormat>{});
+  auto o = options();
+  o.buffers = 1;
+  EXPECT_THROW(Grabber(dev, o), std::invalid_argument);
+  EXPECT_EQ(fourcc_string(V4L2_PIX_FMT_YUYV), "YUYV");
+}
+
+}  // namespace
+}  // namespace selfview::v4l2
