@@ -126,6 +126,9 @@ endif()
 # Off-line calibration (issue #5): library selfview_calib, its commands and tests.
 include(cmake/calib.cmake)
 
+# On-line calibration from images (issue 6): library, CLI commands, tests, benchmarks.
+include(cmake/online.cmake)
+
 # The V4L2 grabber, the node's sources and (with catkin) the ROS node: issue 7.
 include(cmake/ros.cmake)
 
