@@ -37,10 +37,12 @@ find_package(CLI11 REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
 
 if(SELFVIEW_ROS)
+  # The node's catkin components and dynamic_reconfigure (before catkin_package): issue 7.
+  include(cmake/ros_package.cmake)
   catkin_package(
     INCLUDE_DIRS include
     LIBRARIES selfview_core selfview_detect selfview_calib
-    CATKIN_DEPENDS roscpp
+    CATKIN_DEPENDS roscpp ${SELFVIEW_CATKIN_COMPONENTS}
     DEPENDS EIGEN3 YAML_CPP OpenCV)
   message(STATUS "selfview: building as a catkin package")
 else()

@@ -12,3 +12,44 @@ if(SELFVIEW_BUILD_TESTS)
   selfview_add_gtest(test_node_parts test/test_node_parts.cpp)
   target_link_libraries(test_node_parts selfview_node_parts)
 endif()
+
+# --- with catkin: conversions, the node and nodelet, rostests ------------------
+if(SELFVIEW_ROS)
+  include_directories(SYSTEM ${catkin_INCLUDE_DIRS})
+  # The node's code (one class for the node and the nodelet).
+  add_library(selfview_node_lib nodes/selfview_node.cpp nodes/sources.cpp)
+  target_include_directories(selfview_node_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/nodes
+                             ${CATKIN_DEVEL_PREFIX}/${CATKIN_GLOBAL_INCLUDE_DESTINATION})
+  target_link_libraries(selfview_node_lib PUBLIC selfview_node_parts selfview_online selfview_calib selfview_v4l2
+                        ${catkin_LIBRARIES})
+  add_dependencies(selfview_node_lib ${PROJECT_NAME}_gencfg)
+  target_compile_options(selfview_node_lib PRIVATE ${SELFVIEW_WARNINGS})
+  set_target_properties(selfview_node_lib PROPERTIES POSITION_INDEPENDENT_CODE ON)
+
+  add_executable(selfview_node nodes/main.cpp)
+  target_link_libraries(selfview_node selfview_node_lib)
+  add_library(selfview_nodelet nodes/nodelet.cpp)
+  target_link_libraries(selfview_nodelet selfview_node_lib)
+
+  install(TARGETS selfview_node selfview_nodelet selfview_node_lib selfview_node_parts selfview_v4l2
+    ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+    LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+    RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+  install(FILES nodelet_plugins.xml DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
+  catkin_install_python(PROGRAMS scripts/demo_evaluator.py scripts/fake_joint_states.py scripts/static_tf.py
+    DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+
+  if(SELFVIEW_BUILD_TESTS)
+    selfview_add_gtest(test_tf_direction test/ros/test_tf_direction.cpp)
+    target_include_directories(test_tf_direction PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/test)
+    target_link_libraries(test_tf_direction ${catkin_LIBRARIES})
+
+    find_package(rostest REQUIRED)
+    add_rostest_gtest(test_node_sim test/rostest/node_sim.test test/rostest/test_node_sim.cpp)
+    target_include_directories(test_node_sim PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/test)
+    target_link_libraries(test_node_sim selfview_calib ${catkin_LIBRARIES} GTest::gtest)
+    add_dependencies(test_node_sim selfview_node)
+    add_rostest(test/rostest/node_bad_file.test)
+    add_rostest(test/rostest/nodelet_sim.test)
+  endif()
+endif()

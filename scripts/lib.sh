@@ -15,7 +15,14 @@ SELFVIEW_DEBS_CORE=(cmake make g++ pkg-config libeigen3-dev libyaml-cpp-dev nloh
   libvisp-dev libceres-dev libv4l-dev)
 # What the catkin build of the package needs on top.
 SELFVIEW_DEBS_ROS=(catkin ros-core-dev python3-rostest librostest-dev python3-catkin-pkg
-  python3-empy)
+  python3-empy
+  # the node (issue 7)
+  libtf2-ros-dev libtf2-eigen-dev libtf2-geometry-msgs-dev libtf2-msgs-dev python3-tf2-ros
+  libgeometry-msgs-dev libsensor-msgs-dev libdiagnostic-msgs-dev libstd-srvs-dev
+  libcv-bridge-dev libimage-transport-dev libdiagnostic-updater-dev python3-dynamic-reconfigure
+  libdynamic-reconfigure-config-init-mutex-dev libnodelet-dev libnodeletlib-dev libnodeletlib-tools
+  pluginlib-dev ros-robot-state-publisher liburdf-dev python3-matplotlib python3-numpy python3-yaml
+  python3-rospkg)
 
 log() { printf '[selfview] %s\n' "$*" >&2; }
 
@@ -55,4 +62,22 @@ build_catkin() {
   mkdir -p "$ws/src"
   ln -sfn "$SELFVIEW_ROOT" "$ws/src/selfview"
   (cd "$ws" && catkin_make -DPYTHON_EXECUTABLE=/usr/bin/python3 -DCMAKE_BUILD_TYPE=Release -j"$JOBS" "$@")
+}
+
+# ros_loopback: ROS on loopback with a free port (ROS_MASTER_URI, ROS_IP), the
+# catkin workspace's environment, ROS logs under build/ros_home. Issue 7.
+free_port() {
+  /usr/bin/python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])'
+}
+ros_loopback() {
+  local ws="$SELFVIEW_ROOT/build/ws"
+  set +u
+  # shellcheck disable=SC1091
+  source "$ws/devel/setup.bash"
+  set -u
+  ROS_PORT=$(free_port)
+  export ROS_MASTER_URI="http://127.0.0.1:${ROS_PORT}" ROS_IP=127.0.0.1 ROS_PORT
+  unset ROS_HOSTNAME
+  export ROS_HOME="$SELFVIEW_ROOT/build/ros_home"
+  mkdir -p "$ROS_HOME"
 }

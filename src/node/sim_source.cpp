@@ -143,6 +143,19 @@ Eigen::Isometry3d SimSource::truth(double t) const {
   return timeline_.cam_new_from_cam(t) * sim_.scenario().mount.cam_from_gripper();
 }
 
+SimFrame SimSource::pcc_frame(double t, std::uint64_t k) const {
+  sim::Disturbance d;
+  d.case_name = "timeline";
+  d.cam_new_from_cam = timeline_.cam_new_from_cam(t);
+  const sim::Shot shot = sim_.pcc_shot(0.0, Eigen::Vector2d::Zero(), opt_.seed + k, d);
+  sim::Frame fr = sim_.render(shot);
+  SimFrame f;
+  f.grey = fr.image;
+  f.cam_from_gripper = shot.cam_from_gripper;
+  f.rendered = true;
+  return f;
+}
+
 std::optional<SimFrame> SimSource::frame(double t, std::uint64_t k) {
   if (timeline_.dark(t)) return std::nullopt;
   sim::Disturbance d;

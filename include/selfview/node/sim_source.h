@@ -87,6 +87,9 @@ class SimSource {
   /// The frame at simulation time t (frame number `k` picks the noise), or
   /// nothing while the timeline is dark.
   std::optional<SimFrame> frame(double t_s, std::uint64_t k);
+  /// The off-line situation at time t: the gripper parked with its fingertips
+  /// flat on the disc plate (the PCC image), the camera disturbed as at t.
+  SimFrame pcc_frame(double t_s, std::uint64_t k) const;
   /// The true cam_from_gripper at time t.
   Eigen::Isometry3d truth(double t_s) const;
 

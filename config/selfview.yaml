@@ -1,0 +1,67 @@
+# Parameters of the selfview node / nodelet (loaded into its private
+# namespace by launch/selfview.launch and launch/demo.launch). SI units:
+# metres, radians, seconds; pixels for image quantities.
+
+# --- where the frames come from -------------------------------------------------
+source: v4l2                 # v4l2 | topic | sim
+v4l2:
+  device: /dev/video0
+  width: 768                 # must be the calibrated size (camera.yaml); anything else is refused
+  height: 576
+  pixel_format: GREY         # GREY | YUYV (luma used) | MJPG (decoded to grey)
+  fps: 30.0                  # requested frame rate (a wish: not every driver can set it)
+  buffers: 4                 # mmap ring size
+  timeout_ms: 1000           # poll timeout; the device is reopened with back-off when it disappears
+topic:
+  image: image_raw           # sensor_msgs/Image (mono8 or convertible), resolved in the node's namespace
+  transport: raw             # image_transport hint: raw | compressed | ...
+sim:                         # the simulated camera (see config/README.md, "Simulation timeline")
+  scenario: ""               # scenario YAML (config/scenarios/paper.yaml)
+  timeline: ""               # disturbance timeline YAML (config/sim/demo_timeline.yaml)
+  fps: 30.0
+  supersamples: 34           # renderer supersampling (a Fibonacci number)
+  seed: 1                    # imaging noise of frame k uses seed + k
+  truth_frame: camera_optical_frame_truth   # tf child of gripper_frame carrying the true transform
+  config_dir: /tmp/selfview_sim_config      # when no files are given, the scenario's camera.yaml,
+                                            # gripper.yaml, hand_eye.yaml are exported here and read back
+
+# --- calibration files (the off-line issue's; see config/README.md) -------------
+camera_file: ""              # camera.yaml   (required unless source: sim)
+gripper_file: ""             # gripper.yaml
+hand_eye_file: ""            # hand_eye.yaml: the reference the on-line estimate starts from and ~reset returns to
+save_file: ""                # where ~save writes (atomically); "": hand_eye_file
+plate:                       # the disc plate, for ~calibrate_offline (gripper parked flat on it)
+  rows: 8
+  cols: 8
+  pitch_m: 0.010
+  disc_diameter_m: 0.005
+offline_timeout_s: 5.0       # ~calibrate_offline waits this long for the next frame
+
+# --- outputs ---------------------------------------------------------------------
+gripper_frame: gripper       # tf parent; the transform sent is gripper_from_cam
+camera_frame: camera_optical_frame   # tf child (ROS optical frame: x right, y down, z forward)
+publish_pose: true           # ~pose (geometry_msgs/PoseWithCovarianceStamped, camera in the gripper frame)
+source_timeout_s: 0.5        # diagnostics ERROR when no frame arrived for this long
+diagnostic_interval_s: 0.5   # /diagnostics period
+latency_log: ""              # CSV of per-frame latency and CPU (benchmark); "": none
+jaw_opening_m: 0.0           # the gripper's opening when fixed and known; <= 0: the model's (or estimated)
+
+# --- the on-line calibrator (eq 14 limits, gates, filter); all but the
+# --- first three can be changed at run time through dynamic_reconfigure ---------
+update_method: iterated      # first_order (the paper's eq 13) | exact (SE(3)) | iterated (Gauss-Newton, ML)
+recalibration_method: visp   # visp | ippe | sqpnp | iterated
+estimate_jaw_opening: false  # the opening as a 7th unknown (needs >= 4 corners)
+update_limit_deg: 0.5        # update (eq 17) while the motion from the base stays within these ...
+update_limit_mm: 3.0
+recalibrate_limit_deg: 0.7   # ... recalibrate (exterior orientation) beyond these; in between keep the mode
+recalibrate_limit_mm: 4.0
+max_prediction_offset_px: 25.0   # reject a corner this far from its prediction
+max_reprojection_px: 0.6     # reject the worst corner while its reprojection error exceeds this
+max_residual_px: 0.5         # hold (no tf) a frame whose rms residual exceeds this
+min_corners: 3               # hold (no tf) with fewer usable corners
+filter: true                 # smooth the measured motion over frames (fading memory, jump reset)
+filter_time_constant_s: 2.0
+jump_threshold: 22.5         # Mahalanobis distance (6 dof) that resets the filter
+stale_after_s: 0.5           # held estimate reported stale after this long without a measurement
+lost_after_s: 5.0            # mode lost after this long without a measurement
+sigma_px: 0.05               # corner noise for the covariance and the filter; <= 0: estimated

@@ -1,0 +1,17 @@
+// selfview_node: the SelfViewNode in its own process (the nodelet
+// selfview/SelfViewNodelet runs the same class inside a nodelet manager).
+#include <ros/ros.h>
+
+#include "selfview_node.h"
+
+int main(int argc, char** argv) {
+  ros::init(argc, argv, "selfview");
+  try {
+    selfview::SelfViewNode node(ros::NodeHandle(), ros::NodeHandle("~"));
+    ros::spin();
+  } catch (const std::exception& e) {
+    ROS_FATAL("%s", e.what());
+    return 1;
+  }
+  return 0;
+}

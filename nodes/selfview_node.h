@@ -1,0 +1,99 @@
+// The selfview node (the same class runs as `selfview_node` and as nodelet
+// `selfview/SelfViewNodelet`): parameters -> source -> OnlineCalibrator ->
+// tf, ~pose, ~debug_image, /diagnostics; services ~calibrate_offline, ~save,
+// ~reset; limits and filter through dynamic_reconfigure. No math here.
+#pragma once
+
+#include <condition_variable>
+#include <deque>
+#include <fstream>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+
+#include <boost/thread/recursive_mutex.hpp>
+#include <diagnostic_updater/diagnostic_updater.h>
+#include <dynamic_reconfigure/server.h>
+#include <geometry_msgs/PoseWithCovarianceStamped.h>
+#include <image_transport/image_transport.h>
+#include <ros/callback_queue.h>
+#include <ros/ros.h>
+#include <std_srvs/Trigger.h>
+#include <tf2_ros/transform_broadcaster.h>
+
+#include "selfview/calib/files.h"
+#include "selfview/online/calibrator.h"
+#include "selfview/SelfviewConfig.h"
+#include "sources.h"
+
+namespace selfview {
+
+class SelfViewNode {
+ public:
+  /// Reads the parameters and the calibration files and starts the source.
+  /// Throws std::runtime_error naming the file / key / parameter at fault.
+  SelfViewNode(ros::NodeHandle nh, ros::NodeHandle pnh);
+  ~SelfViewNode();
+
+ private:
+  void on_frame(const SourceFrame& f);
+  void publish_debug(const SourceFrame& f, const online::OnlineResult& r);
+  void diagnose(diagnostic_updater::DiagnosticStatusWrapper& stat);
+  void reconfigure(SelfviewConfig& config, uint32_t level);
+  bool srv_calibrate_offline(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res);
+  bool srv_save(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res);
+  bool srv_reset(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res);
+
+  ros::NodeHandle nh_, pnh_;
+  // Services, diagnostics and reconfigure run on their own queue and thread,
+  // so a long frame never delays them and they can wait for a frame.
+  ros::CallbackQueue aux_queue_;
+  ros::NodeHandle aux_pnh_;
+  std::unique_ptr<ros::AsyncSpinner> aux_spinner_;
+
+  std::string gripper_frame_, camera_frame_, source_name_, save_file_;
+  CameraFile camera_file_;
+  GripperFile gripper_file_;
+  HandEyeFile hand_eye_;
+  std::vector<GripperPoint> points_;
+  Plate plate_;
+  std::optional<double> jaw_opening_m_;
+  double source_timeout_s_ = 1.0;
+  bool publish_pose_ = true;
+
+  std::mutex mutex_;  // the calibrator, the statistics, the pending off-line request
+  std::unique_ptr<online::OnlineCalibrator> calibrator_;
+  online::OnlineOptions options_;
+  online::OnlineResult last_;
+  bool have_result_ = false;
+
+  // Statistics over the last frames (diagnostics, benchmark log).
+  std::deque<double> frame_times_, latencies_ms_, process_ms_;
+  std::deque<double> tf_times_;
+  ros::WallTime last_frame_wall_;
+  bool any_frame_ = false;
+  long frames_ = 0, tfs_ = 0;
+  std::ofstream latency_log_;
+  double cpu_s_ = 0.0;  // thread CPU in on_frame
+
+  // ~calibrate_offline: the next frame is the PCC image.
+  bool offline_pending_ = false;
+  std::optional<std::string> offline_answer_;
+  bool offline_ok_ = false;
+  std::condition_variable offline_cv_;
+
+  tf2_ros::TransformBroadcaster tf_;
+  ros::Publisher pose_pub_;
+  image_transport::ImageTransport it_;
+  image_transport::Publisher debug_pub_;
+  diagnostic_updater::Updater updater_;
+  ros::WallTimer diag_timer_;
+  std::unique_ptr<dynamic_reconfigure::Server<SelfviewConfig>> reconf_;
+  boost::recursive_mutex reconf_mutex_;
+  ros::ServiceServer srv_offline_, srv_save_, srv_reset_;
+
+  std::unique_ptr<FrameSource> source_;
+};
+
+}  // namespace selfview

@@ -1,0 +1,199 @@
+// rostest of the node on the simulated camera (test/rostest/node_sim.test,
+// timeline test/rostest/rostest_timeline.yaml): the tf rate, the tf against
+// the truth frame after each disturbance through a tf2_ros::Buffer, the
+// direction by transforming a gripper point, the services, and a source that
+// stops and comes back (no tf, diagnostics ERROR, then recovery).
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cmath>
+#include <filesystem>
+#include <mutex>
+
+#include <diagnostic_msgs/DiagnosticArray.h>
+#include <geometry_msgs/PointStamped.h>
+#include <ros/ros.h>
+#include <std_srvs/Trigger.h>
+#include <tf2_eigen/tf2_eigen.h>
+#include <tf2_geometry_msgs/tf2_geometry_msgs.h>
+#include <tf2_msgs/TFMessage.h>
+#include <tf2_ros/buffer.h>
+#include <tf2_ros/transform_listener.h>
+
+#include "selfview/calib/files.h"
+#include "selfview/lie.h"
+#include "selfview/scenario.h"
+
+namespace {
+
+constexpr double kFps = 30.0;
+constexpr double kTolMm = 0.05, kTolDeg = 0.01;
+
+struct Recorder {
+  std::mutex m;
+  std::vector<double> tf_stamps, truth_stamps;  // of gripper->camera / ->truth
+  std::vector<std::pair<double, int>> diag;     // wall time, level
+  void on_tf(const tf2_msgs::TFMessage& msg) {
+    std::lock_guard<std::mutex> l(m);
+    for (const auto& t : msg.transforms) {
+      if (t.header.frame_id != "gripper") continue;
+      if (t.child_frame_id == "camera_optical_frame") tf_stamps.push_back(t.header.stamp.toSec());
+      if (t.child_frame_id == "camera_optical_frame_truth") truth_stamps.push_back(t.header.stamp.toSec());
+    }
+  }
+  void on_diag(const diagnostic_msgs::DiagnosticArray& a) {
+    std::lock_guard<std::mutex> l(m);
+    for (const auto& s : a.status)
+      if (s.name.find("selfview") != std::string::npos) diag.emplace_back(ros::Time::now().toSec(), s.level);
+  }
+  int count_tf(double a, double b) {
+    std::lock_guard<std::mutex> l(m);
+    return static_cast<int>(std::count_if(tf_stamps.begin(), tf_stamps.end(), [&](double s) { return s >= a && s < b; }));
+  }
+  int count_truth(double a, double b) {
+    std::lock_guard<std::mutex> l(m);
+    return static_cast<int>(std::count_if(truth_stamps.begin(), truth_stamps.end(), [&](double s) { return s >= a && s < b; }));
+  }
+  int last_diag_level(double after) {
+    std::lock_guard<std::mutex> l(m);
+    int level = -1;
+    for (const auto& d : diag)
+      if (d.first >= after) level = d.second;
+    return level;
+  }
+};
+
+class NodeSim : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    nh_ = new ros::NodeHandle;
+    buffer_ = new tf2_ros::Buffer(ros::Duration(60.0));
+    listener_ = new tf2_ros::TransformListener(*buffer_);
+    rec_ = new Recorder;
+    tf_sub_ = new ros::Subscriber(nh_->subscribe("/tf", 1000, &Recorder::on_tf, rec_));
+    diag_sub_ = new ros::Subscriber(nh_->subscribe("/diagnostics", 100, &Recorder::on_diag, rec_));
+    spinner_ = new ros::AsyncSpinner(2);
+    spinner_->start();
+    // The sim writes its timeline origin when it starts.
+    const ros::WallTime until = ros::WallTime::now() + ros::WallDuration(40.0);
+    while (!nh_->getParam("/selfview/sim/start_time", t0_) && ros::WallTime::now() < until) ros::WallDuration(0.05).sleep();
+    ASSERT_GT(t0_, 0.0) << "the node did not start its simulated camera";
+  }
+  /// Sleep until simulation time t.
+  static void wait_until(double t) {
+    while (ros::Time::now().toSec() < t0_ + t && ros::ok()) ros::WallDuration(0.01).sleep();
+  }
+  /// The error of the published tf against the truth at the latest frame before now (mm, deg).
+  static std::pair<double, double> error_now(ros::Time* stamp = nullptr) {
+    const auto est = buffer_->lookupTransform("gripper", "camera_optical_frame", ros::Time(0));
+    const auto tru = buffer_->lookupTransform("gripper", "camera_optical_frame_truth", est.header.stamp);
+    if (stamp) *stamp = est.header.stamp;
+    const Eigen::Isometry3d E = tf2::transformToEigen(est), T = tf2::transformToEigen(tru);
+    const Eigen::Isometry3d D = T.inverse() * E;
+    return {D.translation().norm() * 1e3, selfview::rotation_angle(D.linear()) * 180.0 / M_PI};
+  }
+  static void expect_matches_truth(const char* when) {
+    double worst_mm = 0, worst_deg = 0;
+    for (int i = 0; i < 10; ++i) {  // ten frames, each within the tolerance
+      auto e = error_now();
+      worst_mm = std::max(worst_mm, e.first);
+      worst_deg = std::max(worst_deg, e.second);
+      ros::WallDuration(1.0 / kFps).sleep();
+    }
+    EXPECT_LT(worst_mm, kTolMm) << when;
+    EXPECT_LT(worst_deg, kTolDeg) << when;
+    std::printf("[node_sim] %s: worst of 10 frames %.4f mm %.5f deg\n", when, worst_mm, worst_deg);
+  }
+
+  static ros::NodeHandle* nh_;
+  static tf2_ros::Buffer* buffer_;
+  static tf2_ros::TransformListener* listener_;
+  static Recorder* rec_;
+  static ros::Subscriber *tf_sub_, *diag_sub_;
+  static ros::AsyncSpinner* spinner_;
+  static double t0_;
+};
+ros::NodeHandle* NodeSim::nh_;
+tf2_ros::Buffer* NodeSim::buffer_;
+tf2_ros::TransformListener* NodeSim::listener_;
+Recorder* NodeSim::rec_;
+ros::Subscriber *NodeSim::tf_sub_, *NodeSim::diag_sub_;
+ros::AsyncSpinner* NodeSim::spinner_;
+double NodeSim::t0_ = 0.0;
+
+// One test walks the timeline in order (the node runs once).
+TEST_F(NodeSim, Timeline) {
+  // --- before any disturbance: rate, direction, accuracy ----------------------
+  wait_until(2.9);
+  const int tf_n = rec_->count_tf(t0_ + 0.9, t0_ + 2.9), truth_n = rec_->count_truth(t0_ + 0.9, t0_ + 2.9);
+  std::printf("[node_sim] 0.9-2.9 s: %d frames, %d tf (nominal %.0f)\n", truth_n, tf_n, 2.0 * kFps);
+  EXPECT_GE(tf_n, static_cast<int>(std::ceil(0.95 * 2.0 * kFps))) << "tf below 95% of the frame rate";
+  EXPECT_LE(tf_n, truth_n) << "a tf without a frame";
+
+  // Direction: the TCP (gripper origin) through the buffer into the camera frame is
+  // where the mount puts it, in front of the camera.
+  std::string scenario;
+  ASSERT_TRUE(ros::param::get("~scenario", scenario));
+  const selfview::Scenario sc = selfview::load_scenario(scenario);
+  geometry_msgs::PointStamped tcp, tcp_cam;
+  tcp.header.frame_id = "gripper";
+  tcp.header.stamp = ros::Time(0);
+  buffer_->transform(tcp, tcp_cam, "camera_optical_frame");
+  const Eigen::Vector3d expect = sc.mount.cam_from_gripper().translation();
+  EXPECT_NEAR(tcp_cam.point.x, expect.x(), 1e-4);
+  EXPECT_NEAR(tcp_cam.point.y, expect.y(), 1e-4);
+  EXPECT_NEAR(tcp_cam.point.z, expect.z(), 1e-4);
+  EXPECT_GT(tcp_cam.point.z, 0.05);
+  expect_matches_truth("before the disturbances");
+
+  // --- cable pull at 3 s (update), loosened mount at 6.5 s (recalibration) ----
+  wait_until(5.5);
+  expect_matches_truth("after the cable pull");
+  wait_until(9.0);
+  expect_matches_truth("after the loosened mount");
+
+  // --- the camera stops at 10 s for 2 s ---------------------------------------
+  wait_until(11.5);
+  EXPECT_EQ(rec_->count_tf(t0_ + 10.05, t0_ + 11.5), 0) << "tf sent without frames";
+  EXPECT_EQ(rec_->last_diag_level(ros::Time::now().toSec() - 0.6), diagnostic_msgs::DiagnosticStatus::ERROR);
+  wait_until(13.5);
+  EXPECT_GE(rec_->count_tf(t0_ + 12.5, t0_ + 13.5), static_cast<int>(0.95 * kFps) - 1) << "no recovery";
+  EXPECT_EQ(rec_->last_diag_level(ros::Time::now().toSec() - 0.6), diagnostic_msgs::DiagnosticStatus::OK);
+  expect_matches_truth("after the camera came back");
+
+  // --- services -----------------------------------------------------------------
+  std_srvs::Trigger t;
+  ASSERT_TRUE(ros::service::waitForService("/selfview/save", 5000));
+  std::string save_file;
+  ASSERT_TRUE(ros::param::get("~save_file", save_file));
+  std::filesystem::remove(save_file);
+  ASSERT_TRUE(ros::service::call("/selfview/save", t));
+  EXPECT_TRUE(t.response.success) << t.response.message;
+  const selfview::HandEyeFile saved = selfview::load_hand_eye_file(save_file);
+  const auto truth_now = tf2::transformToEigen(buffer_->lookupTransform("gripper", "camera_optical_frame_truth", ros::Time(0)));
+  EXPECT_LT((saved.cam_from_gripper.inverse().translation() - truth_now.translation()).norm(), 1e-4)
+      << "the saved estimate is the current (disturbed) one";
+
+  // ~reset: back to the off-line reference (the undisturbed mount) ...
+  ASSERT_TRUE(ros::service::call("/selfview/reset", t));
+  EXPECT_TRUE(t.response.success) << t.response.message;
+  // ... and the on-line loop finds the disturbed pose again.
+  ros::WallDuration(1.5).sleep();
+  expect_matches_truth("after ~reset");
+
+  // ~calibrate_offline: the simulated robot parks the gripper on the plate.
+  ASSERT_TRUE(ros::service::call("/selfview/calibrate_offline", t));
+  EXPECT_TRUE(t.response.success) << t.response.message;
+  std::printf("[node_sim] calibrate_offline: %s\n", t.response.message.c_str());
+  ros::WallDuration(1.0).sleep();
+  const int after = rec_->count_tf(ros::Time::now().toSec() - 0.9, ros::Time::now().toSec());
+  EXPECT_GT(after, 20) << "tf continues after the off-line calibration";
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  testing::InitGoogleTest(&argc, argv);
+  ros::init(argc, argv, "test_node_sim");
+  return RUN_ALL_TESTS();
+}
