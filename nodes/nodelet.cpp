@@ -1,7 +1,7 @@
 // selfview/SelfViewNodelet: the SelfViewNode inside a nodelet manager, so it
 // can share a process (and images, zero-copy) with a camera driver.
 #include <nodelet/nodelet.h>
-#include <pluginlib/class_list_macros.h>
+#include <pluginlib/class_list_macros.hpp>
 
 #include "selfview_node.h"
 

@@ -60,7 +60,18 @@ build_core() {
 build_catkin() {
   local ws="$SELFVIEW_ROOT/build/ws"
   mkdir -p "$ws/src"
-  ln -sfn "$SELFVIEW_ROOT" "$ws/src/selfview"
+  # The package in the workspace is a directory of links to the tree's
+  # entries except build/: a link to the whole tree would loop through
+  # build/ws, and roslaunch's file search (os.walk, following links) would
+  # then find every launch file and script many times over.
+  local pkg="$ws/src/selfview" e
+  [ -L "$pkg" ] && rm -f "$pkg"
+  mkdir -p "$pkg"
+  find "$pkg" -maxdepth 1 -type l ! -exec test -e {} \; -delete
+  for e in "$SELFVIEW_ROOT"/*; do
+    [ "$(basename "$e")" = build ] && continue
+    ln -sfn "$e" "$pkg/$(basename "$e")"
+  done
   (cd "$ws" && catkin_make -DPYTHON_EXECUTABLE=/usr/bin/python3 -DCMAKE_BUILD_TYPE=Release -j"$JOBS" "$@")
 }
 
