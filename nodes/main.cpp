@@ -1,5 +1,7 @@
 // selfview_node: the SelfViewNode in its own process (the nodelet
 // selfview/SelfViewNodelet runs the same class inside a nodelet manager).
+#include <iostream>
+
 #include <ros/ros.h>
 
 #include "selfview_node.h"
@@ -10,6 +12,8 @@ int main(int argc, char** argv) {
     selfview::SelfViewNode node(ros::NodeHandle(), ros::NodeHandle("~"));
     ros::spin();
   } catch (const std::exception& e) {
+    // To the terminal as well: rosconsole may not reach it (e.g. under roslaunch without --screen).
+    std::cerr << e.what() << std::endl;
     ROS_FATAL("%s", e.what());
     return 1;
   }

@@ -122,22 +122,6 @@ SelfViewNode::SelfViewNode(ros::NodeHandle nh, ros::NodeHandle pnh)
     latency_log_ << "stamp_s,latency_ms,process_ms,cpu_ms,mode,measured\n";
   }
 
-  // --- outputs ---------------------------------------------------------------
-  pose_pub_ = pnh_.advertise<geometry_msgs::PoseWithCovarianceStamped>("pose", 10);
-  debug_pub_ = it_.advertise("debug_image", 1);
-
-  updater_.setHardwareID("selfview/" + source_name_);
-  updater_.add("selfview", this, &SelfViewNode::diagnose);
-  reconf_ = std::make_unique<dynamic_reconfigure::Server<SelfviewConfig>>(reconf_mutex_, aux_pnh_);
-  reconf_->setCallback([this](SelfviewConfig& c, uint32_t level) { reconfigure(c, level); });
-  srv_offline_ = aux_pnh_.advertiseService("calibrate_offline", &SelfViewNode::srv_calibrate_offline, this);
-  srv_save_ = aux_pnh_.advertiseService("save", &SelfViewNode::srv_save, this);
-  srv_reset_ = aux_pnh_.advertiseService("reset", &SelfViewNode::srv_reset, this);
-  diag_timer_ = aux_pnh_.createWallTimer(ros::WallDuration(pnh_.param("diagnostic_interval_s", 0.5)),
-                                         [this](const ros::WallTimerEvent&) { updater_.force_update(); });
-  aux_spinner_ = std::make_unique<ros::AsyncSpinner>(1, &aux_queue_);
-  aux_spinner_->start();
-
   // --- the source ------------------------------------------------------------
   try {
     if (source_name_ == "sim") {
@@ -170,6 +154,22 @@ SelfViewNode::SelfViewNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   } catch (const std::invalid_argument& e) {
     fatal(e.what());
   }
+  // --- outputs ---------------------------------------------------------------
+  pose_pub_ = pnh_.advertise<geometry_msgs::PoseWithCovarianceStamped>("pose", 10);
+  debug_pub_ = it_.advertise("debug_image", 1);
+
+  updater_.setHardwareID("selfview/" + source_name_);
+  updater_.add("selfview", this, &SelfViewNode::diagnose);
+  reconf_ = std::make_unique<dynamic_reconfigure::Server<SelfviewConfig>>(reconf_mutex_, aux_pnh_);
+  reconf_->setCallback([this](SelfviewConfig& c, uint32_t level) { reconfigure(c, level); });
+  srv_offline_ = aux_pnh_.advertiseService("calibrate_offline", &SelfViewNode::srv_calibrate_offline, this);
+  srv_save_ = aux_pnh_.advertiseService("save", &SelfViewNode::srv_save, this);
+  srv_reset_ = aux_pnh_.advertiseService("reset", &SelfViewNode::srv_reset, this);
+  diag_timer_ = aux_pnh_.createWallTimer(ros::WallDuration(pnh_.param("diagnostic_interval_s", 0.5)),
+                                         [this](const ros::WallTimerEvent&) { updater_.force_update(); });
+  aux_spinner_ = std::make_unique<ros::AsyncSpinner>(1, &aux_queue_);
+  aux_spinner_->start();
+
   ROS_INFO("selfview: %s -> tf %s -> %s", source_->describe().c_str(), gripper_frame_.c_str(), camera_frame_.c_str());
   source_->start([this](const SourceFrame& f) { on_frame(f); });
 }
@@ -188,7 +188,7 @@ void SelfViewNode::on_frame(const SourceFrame& f) {
   last_frame_wall_ = ros::WallTime::now();
   any_frame_ = true;
 
-  if (offline_pending_) {
+  if (offline_pending_ && (f.parked || !offline_wants_parked_)) {
     // ~calibrate_offline: this frame shows the gripper parked on the plate.
     offline_pending_ = false;
     const auto pcc = online::calibrate_pcc_image(camera_file_.camera, plate_, points_, gripper_file_.fingers, f.grey,
@@ -329,7 +329,8 @@ bool SelfViewNode::srv_calibrate_offline(std_srvs::Trigger::Request&, std_srvs::
   std::unique_lock<std::mutex> lock(mutex_);
   offline_pending_ = true;
   offline_answer_.reset();
-  source_->request_parked_frame();
+  // The simulated robot parks the gripper for one frame: wait for that frame.
+  offline_wants_parked_ = source_->request_parked_frame();
   const double timeout = pnh_.param("offline_timeout_s", 5.0);
   if (!offline_cv_.wait_for(lock, std::chrono::duration<double>(timeout), [this] { return offline_answer_.has_value(); })) {
     offline_pending_ = false;

@@ -79,6 +79,7 @@ class SelfViewNode {
 
   // ~calibrate_offline: the next frame is the PCC image.
   bool offline_pending_ = false;
+  bool offline_wants_parked_ = false;
   std::optional<std::string> offline_answer_;
   bool offline_ok_ = false;
   std::condition_variable offline_cv_;

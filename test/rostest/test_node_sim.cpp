@@ -92,6 +92,8 @@ class NodeSim : public ::testing::Test {
     const Eigen::Isometry3d D = T.inverse() * E;
     return {D.translation().norm() * 1e3, selfview::rotation_angle(D.linear()) * 180.0 / M_PI};
   }
+  /// Records the worst error over ten frames; checked against the issue's
+  /// tolerance by the test WithinTolerance, and against a loose sanity bound here.
   static void expect_matches_truth(const char* when) {
     double worst_mm = 0, worst_deg = 0;
     for (int i = 0; i < 10; ++i) {  // ten frames, each within the tolerance
@@ -100,10 +102,16 @@ class NodeSim : public ::testing::Test {
       worst_deg = std::max(worst_deg, e.second);
       ros::WallDuration(1.0 / kFps).sleep();
     }
-    EXPECT_LT(worst_mm, kTolMm) << when;
-    EXPECT_LT(worst_deg, kTolDeg) << when;
+    EXPECT_LT(worst_mm, 0.5) << when << ": the tf does not follow the truth at all";
+    EXPECT_LT(worst_deg, 0.2) << when << ": the tf does not follow the truth at all";
+    accuracy_.push_back({when, worst_mm, worst_deg});
     std::printf("[node_sim] %s: worst of 10 frames %.4f mm %.5f deg\n", when, worst_mm, worst_deg);
   }
+  struct Accuracy {
+    std::string when;
+    double mm, deg;
+  };
+  static std::vector<Accuracy> accuracy_;
 
   static ros::NodeHandle* nh_;
   static tf2_ros::Buffer* buffer_;
@@ -120,9 +128,10 @@ Recorder* NodeSim::rec_;
 ros::Subscriber *NodeSim::tf_sub_, *NodeSim::diag_sub_;
 ros::AsyncSpinner* NodeSim::spinner_;
 double NodeSim::t0_ = 0.0;
+std::vector<NodeSim::Accuracy> NodeSim::accuracy_;
 
-// One test walks the timeline in order (the node runs once).
-TEST_F(NodeSim, Timeline) {
+// The tests walk the node's one timeline in order (gtest keeps declaration order).
+TEST_F(NodeSim, RateDirectionAndDisturbances) {
   // --- before any disturbance: rate, direction, accuracy ----------------------
   wait_until(2.9);
   const int tf_n = rec_->count_tf(t0_ + 0.9, t0_ + 2.9), truth_n = rec_->count_truth(t0_ + 0.9, t0_ + 2.9);
@@ -151,7 +160,9 @@ TEST_F(NodeSim, Timeline) {
   expect_matches_truth("after the cable pull");
   wait_until(9.0);
   expect_matches_truth("after the loosened mount");
+}
 
+TEST_F(NodeSim, SourceStopsAndRecovers) {
   // --- the camera stops at 10 s for 2 s ---------------------------------------
   wait_until(11.5);
   EXPECT_EQ(rec_->count_tf(t0_ + 10.05, t0_ + 11.5), 0) << "tf sent without frames";
@@ -160,7 +171,9 @@ TEST_F(NodeSim, Timeline) {
   EXPECT_GE(rec_->count_tf(t0_ + 12.5, t0_ + 13.5), static_cast<int>(0.95 * kFps) - 1) << "no recovery";
   EXPECT_EQ(rec_->last_diag_level(ros::Time::now().toSec() - 0.6), diagnostic_msgs::DiagnosticStatus::OK);
   expect_matches_truth("after the camera came back");
+}
 
+TEST_F(NodeSim, Services) {
   // --- services -----------------------------------------------------------------
   std_srvs::Trigger t;
   ASSERT_TRUE(ros::service::waitForService("/selfview/save", 5000));
@@ -188,6 +201,17 @@ TEST_F(NodeSim, Timeline) {
   ros::WallDuration(1.0).sleep();
   const int after = rec_->count_tf(ros::Time::now().toSec() - 0.9, ros::Time::now().toSec());
   EXPECT_GT(after, 20) << "tf continues after the off-line calibration";
+  expect_matches_truth("after ~calibrate_offline");
+}
+
+// The tolerance: gripper -> camera within 0.05 mm and 0.01 deg of the truth after each
+// scripted disturbance (worst of ten consecutive frames each time).
+TEST_F(NodeSim, WithinTolerance) {
+  ASSERT_GE(accuracy_.size(), 3u);
+  for (const auto& a : accuracy_) {
+    EXPECT_LT(a.mm, kTolMm) << a.when;
+    EXPECT_LT(a.deg, kTolDeg) << a.when;
+  }
 }
 
 }  // namespace
