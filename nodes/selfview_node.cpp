@@ -322,6 +322,21 @@ void SelfViewNode::reconfigure(SelfviewConfig& c, uint32_t) {
     options_ = o;
   } catch (const std::invalid_argument& e) {
     ROS_ERROR("selfview: reconfigure refused: %s (keeping the previous settings)", e.what());
+    // Report what is in force, not what was asked.
+    c.update_limit_deg = options_.update_limit_deg;
+    c.update_limit_mm = options_.update_limit_mm;
+    c.recalibrate_limit_deg = options_.recalibrate_limit_deg;
+    c.recalibrate_limit_mm = options_.recalibrate_limit_mm;
+    c.max_prediction_offset_px = options_.max_prediction_offset_px;
+    c.max_reprojection_px = options_.max_reprojection_px;
+    c.max_residual_px = options_.max_residual_px;
+    c.min_corners = options_.min_corners;
+    c.filter = options_.filter;
+    c.filter_time_constant_s = options_.filter_time_constant_s;
+    c.jump_threshold = options_.jump_threshold;
+    c.stale_after_s = options_.stale_after_s;
+    c.lost_after_s = options_.lost_after_s;
+    c.sigma_px = options_.sigma_px;
   }
 }
 

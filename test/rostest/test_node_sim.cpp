@@ -13,6 +13,7 @@
 #include <diagnostic_msgs/DiagnosticArray.h>
 #include <geometry_msgs/PointStamped.h>
 #include <ros/ros.h>
+#include <dynamic_reconfigure/Reconfigure.h>
 #include <std_srvs/Trigger.h>
 #include <tf2_eigen/tf2_eigen.h>
 #include <tf2_geometry_msgs/tf2_geometry_msgs.h>
@@ -202,6 +203,25 @@ TEST_F(NodeSim, Services) {
   const int after = rec_->count_tf(ros::Time::now().toSec() - 0.9, ros::Time::now().toSec());
   EXPECT_GT(after, 20) << "tf continues after the off-line calibration";
   expect_matches_truth("after ~calibrate_offline");
+}
+
+// dynamic_reconfigure: a valid change is taken, an inconsistent one refused (the reply shows what is in force).
+TEST_F(NodeSim, Reconfigure) {
+  auto set = [](const std::string& name, double value) {
+    dynamic_reconfigure::Reconfigure r;
+    dynamic_reconfigure::DoubleParameter p;
+    p.name = name;
+    p.value = value;
+    r.request.config.doubles.push_back(p);
+    EXPECT_TRUE(ros::service::call("/selfview/set_parameters", r));
+    for (const auto& d : r.response.config.doubles)
+      if (d.name == name) return d.value;
+    return -1.0;
+  };
+  EXPECT_DOUBLE_EQ(set("filter_time_constant_s", 1.5), 1.5);
+  EXPECT_DOUBLE_EQ(set("recalibrate_limit_deg", 0.1), 0.7) << "below the update limit: refused";
+  const int before = rec_->count_tf(ros::Time::now().toSec() - 1.0, ros::Time::now().toSec());
+  EXPECT_GT(before, 20) << "tf continues through reconfiguration";
 }
 
 // The tolerance: gripper -> camera within 0.05 mm and 0.01 deg of the truth after each
