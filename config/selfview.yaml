@@ -46,22 +46,26 @@ diagnostic_interval_s: 0.5   # /diagnostics period
 latency_log: ""              # CSV of per-frame latency and CPU (benchmark); "": none
 jaw_opening_m: 0.0           # the gripper's opening when fixed and known; <= 0: the model's (or estimated)
 
-# --- the on-line calibrator (eq 14 limits, gates, filter); all but the
-# --- first three can be changed at run time through dynamic_reconfigure ---------
+# --- the on-line calibrator (eq 14 limits, gates, filter) -------------------------
+# Unset keys take the calibrator's defaults (include/selfview/online/calibrator.h,
+# OnlineOptions: the limits come from `selfview sweep` on the paper's scenario).
+# All but the first three can also be changed at run time (dynamic_reconfigure,
+# cfg/Selfview.cfg); a change that fails validation is refused and reported back.
 update_method: iterated      # first_order (the paper's eq 13) | exact (SE(3)) | iterated (Gauss-Newton, ML)
 recalibration_method: visp   # visp | ippe | sqpnp | iterated
 estimate_jaw_opening: false  # the opening as a 7th unknown (needs >= 4 corners)
-update_limit_deg: 0.5        # update (eq 17) while the motion from the base stays within these ...
-update_limit_mm: 3.0
-recalibrate_limit_deg: 0.7   # ... recalibrate (exterior orientation) beyond these; in between keep the mode
-recalibrate_limit_mm: 4.0
-max_prediction_offset_px: 25.0   # reject a corner this far from its prediction
-max_reprojection_px: 0.6     # reject the worst corner while its reprojection error exceeds this
-max_residual_px: 0.5         # hold (no tf) a frame whose rms residual exceeds this
-min_corners: 3               # hold (no tf) with fewer usable corners
-filter: true                 # smooth the measured motion over frames (fading memory, jump reset)
-filter_time_constant_s: 2.0
-jump_threshold: 22.5         # Mahalanobis distance (6 dof) that resets the filter
-stale_after_s: 0.5           # held estimate reported stale after this long without a measurement
-lost_after_s: 5.0            # mode lost after this long without a measurement
-sigma_px: 0.05               # corner noise for the covariance and the filter; <= 0: estimated
+# update_limit_deg:          # update (eq 17) while the motion from the base stays within these ...
+# update_limit_mm:           #   (d: the camera centre's displacement, eq 14)
+# recalibrate_limit_deg:     # ... recalibrate (exterior orientation) beyond these; in between keep the mode
+# recalibrate_limit_mm:
+# max_prediction_offset_px:  # reject a corner this far from its prediction (gross outliers only)
+# max_reprojection_px:       # leave-one-out gate on each corner's reprojection error
+# max_residual_px:           # hold (no tf) a frame whose rms residual exceeds this
+# min_corners:               # hold (no tf) with fewer usable corners (>= 3)
+filter: true                 # smooth the measured motion over frames (fading memory, jump reset);
+                             # the node turns it on (the calibrator's default is off)
+# filter_time_constant_s:
+# jump_threshold:            # Mahalanobis distance (6 dof) that resets the filter
+# stale_after_s:             # held estimate reported stale after this long without a measurement
+# lost_after_s:              # mode lost after this long without a measurement
+# sigma_px:                  # corner noise for the covariance and the filter; <= 0: estimated

@@ -302,6 +302,30 @@ void SelfViewNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& stat) {
 
 void SelfViewNode::reconfigure(SelfviewConfig& c, uint32_t) {
   std::lock_guard<std::mutex> lock(mutex_);
+  if (!reconfigured_) {
+    // First call (start-up): a setting not given as a parameter keeps the
+    // calibrator's default (OnlineOptions is the one place defaults live),
+    // not the .cfg file's copy of it.
+    reconfigured_ = true;
+    const online::OnlineOptions d = options_;
+    auto keep = [&](const char* name, auto& field, auto value) {
+      if (!pnh_.hasParam(name)) field = value;
+    };
+    keep("update_limit_deg", c.update_limit_deg, d.update_limit_deg);
+    keep("update_limit_mm", c.update_limit_mm, d.update_limit_mm);
+    keep("recalibrate_limit_deg", c.recalibrate_limit_deg, d.recalibrate_limit_deg);
+    keep("recalibrate_limit_mm", c.recalibrate_limit_mm, d.recalibrate_limit_mm);
+    keep("max_prediction_offset_px", c.max_prediction_offset_px, d.max_prediction_offset_px);
+    keep("max_reprojection_px", c.max_reprojection_px, d.max_reprojection_px);
+    keep("max_residual_px", c.max_residual_px, d.max_residual_px);
+    keep("min_corners", c.min_corners, d.min_corners);
+    keep("filter", c.filter, d.filter);
+    keep("filter_time_constant_s", c.filter_time_constant_s, d.filter_time_constant_s);
+    keep("jump_threshold", c.jump_threshold, d.jump_threshold);
+    keep("stale_after_s", c.stale_after_s, d.stale_after_s);
+    keep("lost_after_s", c.lost_after_s, d.lost_after_s);
+    keep("sigma_px", c.sigma_px, d.sigma_px);
+  }
   online::OnlineOptions o = options_;
   o.update_limit_deg = c.update_limit_deg;
   o.update_limit_mm = c.update_limit_mm;

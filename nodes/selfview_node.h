@@ -67,6 +67,7 @@ class SelfViewNode {
   online::OnlineOptions options_;
   online::OnlineResult last_;
   bool have_result_ = false;
+  bool reconfigured_ = false;
 
   // Statistics over the last frames (diagnostics, benchmark log).
   std::deque<double> frame_times_, latencies_ms_, process_ms_;

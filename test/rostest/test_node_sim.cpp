@@ -207,19 +207,26 @@ TEST_F(NodeSim, Services) {
 
 // dynamic_reconfigure: a valid change is taken, an inconsistent one refused (the reply shows what is in force).
 TEST_F(NodeSim, Reconfigure) {
-  auto set = [](const std::string& name, double value) {
+  // Sets one value; returns the reply's value of `name` and of `other`.
+  auto set = [](const std::string& name, double value, const std::string& other) {
     dynamic_reconfigure::Reconfigure r;
     dynamic_reconfigure::DoubleParameter p;
     p.name = name;
     p.value = value;
     r.request.config.doubles.push_back(p);
     EXPECT_TRUE(ros::service::call("/selfview/set_parameters", r));
-    for (const auto& d : r.response.config.doubles)
-      if (d.name == name) return d.value;
-    return -1.0;
+    std::pair<double, double> out{-1.0, -1.0};
+    for (const auto& d : r.response.config.doubles) {
+      if (d.name == name) out.first = d.value;
+      if (d.name == other) out.second = d.value;
+    }
+    return out;
   };
-  EXPECT_DOUBLE_EQ(set("filter_time_constant_s", 1.5), 1.5);
-  EXPECT_DOUBLE_EQ(set("recalibrate_limit_deg", 0.1), 0.7) << "below the update limit: refused";
+  const auto a = set("filter_time_constant_s", 1.5, "recalibrate_limit_deg");
+  EXPECT_DOUBLE_EQ(a.first, 1.5);
+  ASSERT_GT(a.second, 0.0);
+  // Below the update limit: refused, the reply shows the limit still in force.
+  EXPECT_DOUBLE_EQ(set("recalibrate_limit_deg", 0.0, "recalibrate_limit_deg").first, a.second);
   const int before = rec_->count_tf(ros::Time::now().toSec() - 1.0, ros::Time::now().toSec());
   EXPECT_GT(before, 20) << "tf continues through reconfiguration";
 }
