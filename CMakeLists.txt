@@ -37,10 +37,12 @@ find_package(CLI11 REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
 
 if(SELFVIEW_ROS)
+  # The node's catkin components and dynamic_reconfigure (before catkin_package): issue 7.
+  include(cmake/ros_package.cmake)
   catkin_package(
     INCLUDE_DIRS include
     LIBRARIES selfview_core selfview_detect selfview_calib selfview_online
-    CATKIN_DEPENDS roscpp
+    CATKIN_DEPENDS roscpp ${SELFVIEW_CATKIN_COMPONENTS}
     DEPENDS EIGEN3 YAML_CPP OpenCV)
   message(STATUS "selfview: building as a catkin package")
 else()
@@ -128,6 +130,9 @@ include(cmake/calib.cmake)
 
 # On-line calibration from images (issue 6): library, CLI commands, tests, benchmarks.
 include(cmake/online.cmake)
+
+# The V4L2 grabber, the node's sources and (with catkin) the ROS node: issue 7.
+include(cmake/ros.cmake)
 
 # --- benchmarks ----------------------------------------------------------------
 if(SELFVIEW_BUILD_BENCHMARKS)
