@@ -439,7 +439,7 @@ TEST(CalibCli, BadInputsGiveClearErrorsAndWriteNothing) {
 // ---------------------------------------------------------------- accuracy (few trials, margins)
 TEST(OfflineAccuracy, ShortRunMeetsTheTargetsWithMargin) {
   OfflineEvaluationOptions o;
-  o.trials = 5;
+  o.trials = 10;
   o.seed = 77;
   o.plate_views = 5;
   const OfflineEvaluation ev = evaluate_offline(paper(), o);
@@ -452,7 +452,8 @@ TEST(OfflineAccuracy, ShortRunMeetsTheTargetsWithMargin) {
       for (int k = 0; k < 3; ++k) EXPECT_LT(r.tcp_err_rms_mm(k), 0.05);
       EXPECT_LT(r.rot_err_rms_deg, 0.02);
     }
-    // Five trials: the scatter / predicted ratio is itself uncertain by ~30 %.
+    // Ten trials: the scatter / predicted ratio is itself uncertain by ~25 %, and one
+    // PCC image with a corner at the front-end's worst (0.19 px) weighs on it.
     for (int k = 0; k < 3; ++k) {
       EXPECT_LT(r.tcp_err_rms_mm(k), 2.0 * r.tcp_pred_std_mm(k)) << "axis " << k;
       EXPECT_GT(r.tcp_err_rms_mm(k), 0.25 * r.tcp_pred_std_mm(k)) << "axis " << k;

@@ -157,7 +157,7 @@ void run_calibrate_camera(const CameraArgs& a) {
 struct HandEyeArgs {
   std::string camera, plate, gripper, image, out, json_out, debug_image, method = "joint";
   bool single_image = false;
-  double corner_sigma = 0.07;
+  double corner_sigma = calib::kPccCornerSigmaPx;
 };
 
 cv::Mat debug_image(const cv::Mat& grey, const calib::HandEyeResult& r, const calib::HandEyeEstimate& e) {

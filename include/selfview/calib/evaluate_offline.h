@@ -18,6 +18,7 @@
 #include <Eigen/Core>
 #include <nlohmann/json.hpp>
 
+#include "selfview/calib/hand_eye.h"
 #include "selfview/scenario.h"
 
 namespace selfview::calib {
@@ -26,7 +27,7 @@ struct OfflineEvaluationOptions {
   int trials = 20;
   std::uint64_t seed = 1;
   int plate_views = 6;
-  double corner_sigma_px = 0.07;  ///< the corner noise the covariance assumes, per coordinate
+  double corner_sigma_px = kPccCornerSigmaPx;  ///< the corner noise the covariance assumes, per coordinate
 };
 
 struct OfflineModeStats {

@@ -45,14 +45,20 @@ class HandEyeError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+/// The fingertip corner error per image coordinate in the PCC image at the
+/// default imaging effects, as `selfview evaluate SCENARIO --mode offline`
+/// measures it (0.044 px over 30 trials, seed 1995; the extractor's 0.05 px
+/// rms distance of `--mode corners`). Remeasure when the extractor changes.
+constexpr double kPccCornerSigmaPx = 0.045;
+
 struct HandEyeOptions {
   /// Estimate f and kappa from the PCC image itself (principal point and
   /// aspect ratio held at the given camera's), as the paper does.
   bool single_image = false;
   /// Standard deviation of a fingertip corner per image coordinate (pixels):
   /// the corner extractor's measured accuracy in the PCC image.
-  /// 0.07 = the 0.10 px rms (distance) of `selfview evaluate --mode corners` in PCC frames.
-  double corner_sigma_px = 0.07;
+  /// kPccCornerSigmaPx: measured by `selfview evaluate --mode offline`.
+  double corner_sigma_px = kPccCornerSigmaPx;
   /// Covariance of the given camera's (fx, fy, cx, cy, kdu), e.g. camera.yaml's
   /// `covariance`: propagated into the result when not in the single-image mode.
   Eigen::Matrix<double, 5, 5> camera_covariance = Eigen::Matrix<double, 5, 5>::Zero();
