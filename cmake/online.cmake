@@ -14,7 +14,7 @@ add_library(selfview_online
   src/online/offline.cpp
   src/online/evaluate_images.cpp
   src/online/options_file.cpp)
-target_link_libraries(selfview_online PUBLIC selfview_detect yaml-cpp PRIVATE ${VISP_LIBRARIES})
+target_link_libraries(selfview_online PUBLIC selfview_detect selfview_calib yaml-cpp PRIVATE ${VISP_LIBRARIES})
 target_include_directories(selfview_online SYSTEM PRIVATE ${VISP_INCLUDE_DIRS})
 target_compile_options(selfview_online PRIVATE ${SELFVIEW_WARNINGS})
 set_target_properties(selfview_online PROPERTIES POSITION_INDEPENDENT_CODE ON)

@@ -131,7 +131,7 @@ ImageEvaluation evaluate_images(const Scenario& scenario, const ImageEvaluationO
   std::mt19937_64 off_rng(seed ^ 0x9e3779b97f4a7c15ULL);
   const sim::Frame pcc = sim.render(sim.random_pcc_shot(off_rng));
   const PccImageCalibration off =
-      calibrate_pcc_image(s.camera, s.plate, s.gripper_points, s.fingers, pcc.image, nominal);
+      calibrate_hand_eye_image(s.camera, s.plate, s.gripper_points, s.fingers, pcc.image, nominal);
   if (!off.ok) throw std::runtime_error(s.file + ": the off-line PCC calibration failed: " + off.reason);
   const Eigen::Isometry3d reference = off.cam_from_gripper;
   ev.offline_tcp_error_m = reference.translation() - pcc.truth.shot.cam_from_gripper.translation();
@@ -196,7 +196,7 @@ ImageEvaluation evaluate_images(const Scenario& scenario, const ImageEvaluationO
       if (opt.paper_reference) {
         const sim::Frame pf = sim.render(sim.random_pcc_shot(rng, d));
         const PccImageCalibration rc =
-            calibrate_pcc_image(s.camera, s.plate, s.gripper_points, s.fingers, pf.image, tr.truth);
+            calibrate_hand_eye_image(s.camera, s.plate, s.gripper_points, s.fingers, pf.image, tr.truth);
         if (rc.ok) paper_ref = rc.cam_from_gripper;
       }
       trials.push_back(tr);
@@ -301,8 +301,8 @@ nlohmann::json to_json(const ImageEvaluation& e) {
   j["filter_frames"] = e.filter_frames;
   j["offline"] = {{"tcp_error_mm",
                    {e.offline_tcp_error_m.x() * 1e3, e.offline_tcp_error_m.y() * 1e3, e.offline_tcp_error_m.z() * 1e3}},
-                  {"method", "PCC from one rendered image: plate pose by exterior orientation of the discs, "
-                             "corners by edge intersection, camera model as calibrated"}};
+                  {"method", "calibrate_hand_eye (issue 5, joint estimate) on one rendered PCC image, "
+                             "camera model as calibrated"}};
   for (size_t i = 0; i < j["cases"].size(); ++i) {
     j["cases"][i]["against_paper_reference"] = ref["cases"][i]["methods"];
     j["cases"][i]["corner_noise"] = {{"sigma_px", e.corner_sigma_px[i]},

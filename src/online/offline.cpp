@@ -1,5 +1,7 @@
 #include "selfview/online/offline.h"
 
+#include "selfview/calib/files.h"
+#include "selfview/calib/hand_eye.h"
 #include "selfview/detect/corners.h"
 #include "selfview/detect/plate.h"
 #include "selfview/online/pose.h"
@@ -7,17 +9,25 @@
 
 namespace selfview::online {
 
-PccImageCalibration calibrate_pcc_image(const CameraModel& cam, const Plate& plate,
-                                        const std::vector<GripperPoint>& points, const Fingers& fingers,
-                                        const cv::Mat& image, const Eigen::Isometry3d& nominal) {
-  PccImageCalibration out;
+namespace {
+
+detect::PlatePattern pattern_of(const Plate& plate) {
   detect::PlatePattern pattern;
   pattern.kind = detect::PlatePattern::Kind::kCircles;
   pattern.cols = plate.cols;
   pattern.rows = plate.rows;
   pattern.pitch_m = plate.pitch_m;
   pattern.disc_diameter_m = plate.disc_diameter_m;
-  const detect::PlateDetection det = detect::detect_plate(image, pattern, {}, &cam);
+  return pattern;
+}
+
+}  // namespace
+
+PccImageCalibration calibrate_pcc_image(const CameraModel& cam, const Plate& plate,
+                                        const std::vector<GripperPoint>& points, const Fingers& fingers,
+                                        const cv::Mat& image, const Eigen::Isometry3d& nominal) {
+  PccImageCalibration out;
+  const detect::PlateDetection det = detect::detect_plate(image, pattern_of(plate), {}, &cam);
   if (!det.ok()) {
     out.reason = "plate: " + *det.rejected;
     return out;
@@ -59,6 +69,28 @@ PccImageCalibration calibrate_pcc_image(const CameraModel& cam, const Plate& pla
   out.pcc_residual_m = pcc.residual_rms_m;
   out.cam_from_gripper = pcc.cam_from_gripper;
   out.ok = true;
+  return out;
+}
+
+PccImageCalibration calibrate_hand_eye_image(const CameraModel& cam, const Plate& plate,
+                                             const std::vector<GripperPoint>& points, const Fingers& fingers,
+                                             const cv::Mat& image, const Eigen::Isometry3d& nominal) {
+  PccImageCalibration out;
+  GripperFile gf;
+  gf.points = points;
+  gf.fingers = fingers;
+  gf.nominal_cam_from_gripper = nominal;
+  try {
+    const calib::HandEyeResult r = calib::calibrate_hand_eye(image, cam, pattern_of(plate), gf);
+    out.cam_from_plate = r.joint.cam_from_plate;
+    out.cam_from_gripper = r.joint.cam_from_gripper;
+    out.discs = int(r.plate.points.size());
+    out.plate_rms_px = r.joint.disc_rms_px;
+    out.corners = int(r.corner_names.size());
+    out.ok = true;
+  } catch (const calib::HandEyeError& e) {
+    out.reason = e.what();
+  }
   return out;
 }
 

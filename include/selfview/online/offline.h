@@ -1,5 +1,5 @@
-// The off-line step the on-line evaluation starts from, composed from the
-// core pieces (paper section 3): in ONE image of the fingertips pressed flat
+// The off-line step the on-line evaluation starts from. calibrate_pcc_image
+// composes it from the core pieces (paper section 3): in ONE image of the fingertips pressed flat
 // on the disc plate, detect the plate (detect/plate.h), take its pose by
 // exterior orientation of the discs (pose.h, iterated), extract the
 // fingertip corners near a nominal prediction (detect/corners.h) and solve
@@ -36,5 +36,13 @@ struct PccImageCalibration {
 PccImageCalibration calibrate_pcc_image(const CameraModel& cam, const Plate& plate,
                                         const std::vector<GripperPoint>& points, const Fingers& fingers,
                                         const cv::Mat& pcc_image, const Eigen::Isometry3d& nominal_cam_from_gripper);
+
+/// The same through the off-line issue's calibration (calib/hand_eye.h,
+/// calibrate_hand_eye: plate pose and PCC in one joint Ceres problem); its
+/// joint estimate. What `selfview evaluate --mode images` uses.
+PccImageCalibration calibrate_hand_eye_image(const CameraModel& cam, const Plate& plate,
+                                             const std::vector<GripperPoint>& points, const Fingers& fingers,
+                                             const cv::Mat& pcc_image,
+                                             const Eigen::Isometry3d& nominal_cam_from_gripper);
 
 }  // namespace selfview::online
