@@ -20,6 +20,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "commands.h"
+#include "selfview/detect/evaluate_corners.h"
 #include "selfview/calib/files.h"
 #include "selfview/io.h"
 #include "selfview/online/calibrator.h"
@@ -41,25 +42,6 @@ nlohmann::json matrix_json(const Eigen::Isometry3d& T) {
   return m;
 }
 
-/// The corners as `selfview detect corners` writes them.
-nlohmann::json corners_json(const std::vector<selfview::detect::CornerObservation>& obs) {
-  nlohmann::json j = nlohmann::json::object();
-  for (const auto& o : obs) {
-    const auto& q = o.quality;
-    nlohmann::json c = {{"px", {o.px.x(), o.px.y()}},
-                        {"visible", o.visible},
-                        {"quality",
-                         {{"residual_px", {q.residual_px[0], q.residual_px[1]}},
-                          {"inliers", {q.inliers[0], q.inliers[1]}},
-                          {"angle_deg", q.angle_deg},
-                          {"gradient", q.gradient},
-                          {"offset_px", q.offset_px},
-                          {"search_radius_px", q.search_radius_px}}}};
-    if (!o.visible) c["reason"] = o.reason;
-    j[o.name] = c;
-  }
-  return j;
-}
 
 cv::Mat read_grey(const std::string& path) {
   const cv::Mat img = cv::imread(path, cv::IMREAD_UNCHANGED);
@@ -209,7 +191,7 @@ SELFVIEW_CLI_COMMAND(online_track) {
                         {"filtered", r.filtered},
                         {"time_ms", r.time_ms},
                         {"reason", r.reason},
-                        {"corners", corners_json(r.corners)}});
+                        {"corners", selfview::detect::to_json(r.corners)}});
       std::printf("%s: %s, %d corners, delta %.3f deg, d %.3f mm, %.3f px%s%s\n", a->images[i].c_str(),
                   selfview::online::to_string(r.mode), r.corners_used, r.delta_deg, r.d_mm, r.residual_px,
                   r.reason.empty() ? "" : ": ", r.reason.c_str());

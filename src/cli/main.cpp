@@ -188,24 +188,9 @@ int run_detect_corners(const std::string& scenario, const std::string& pose, con
   const auto obs = acquire ? acquire_corners(img, s.camera, models, T) : extract_corners(img, s.camera, models, T);
   nlohmann::json j;
   j["image"] = image;
-  j["corners"] = nlohmann::json::object();
+  j["corners"] = to_json(obs);
   int seen = 0;
-  for (const CornerObservation& o : obs) {
-    const CornerQuality& q = o.quality;
-    nlohmann::json c = {{"px", {o.px.x(), o.px.y()}},
-                        {"visible", o.visible},
-                        {"quality",
-                         {{"residual_px", {q.residual_px[0], q.residual_px[1]}},
-                          {"inliers", {q.inliers[0], q.inliers[1]}},
-                          {"angle_deg", q.angle_deg},
-                          {"gradient", q.gradient},
-                          {"offset_px", q.offset_px},
-                          {"search_radius_px", q.search_radius_px},
-                          {"std_px", q.std_px}}}};
-    if (!o.visible) c["reason"] = o.reason;
-    j["corners"][o.name] = c;
-    seen += o.visible;
-  }
+  for (const CornerObservation& o : obs) seen += o.visible;
   if (!json_out.empty()) selfview::write_file_atomic(json_out, j.dump(2) + "\n");
   std::cout << seen << " of " << obs.size() << " corners visible\n";
   return 0;

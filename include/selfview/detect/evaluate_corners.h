@@ -9,6 +9,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "selfview/detect/corners.h"
 #include "selfview/scenario.h"
 
 namespace selfview::detect {
@@ -44,6 +45,9 @@ struct CornerEvaluationOptions {
 CornerEvaluation evaluate_corners(const Scenario& s, const CornerEvaluationOptions& options = {});
 
 nlohmann::json to_json(const CornerEvaluation& e);
+/// Corners in the JSON shape of `selfview detect corners` (and `track`):
+/// {name: {"px", "visible", "quality": {...}, "reason" when not visible}}.
+nlohmann::json to_json(const std::vector<CornerObservation>& corners);
 std::string format_table(const CornerEvaluation& e);
 
 }  // namespace selfview::detect
