@@ -32,15 +32,6 @@ const Scenario& paper() { return test::paper_scenario(); }
 
 detect::PlatePattern paper_plate() { return detect::PlatePattern::parse("circles:8x8:0.01:0.005"); }
 
-PlateView to_view(const detect::PlateDetection& d, const detect::PlatePattern& p, const std::string& name) {
-  PlateView v;
-  v.name = name;
-  for (const auto& q : d.points) {
-    v.plate_points.emplace_back(q.index.x() * p.pitch_m, q.index.y() * p.pitch_m, 0.0);
-    v.pixels.push_back(q.px);
-  }
-  return v;
-}
 
 /// Rendered plate-only views of the paper scenario, detected (lens known).
 const std::vector<PlateView>& rendered_views() {
@@ -51,7 +42,7 @@ const std::vector<PlateView>& rendered_views() {
     for (int k = 0; k < 6; ++k) {
       const auto f = sim.render(sim.random_plate_shot(rng));
       const auto d = detect::detect_plate(f.image, paper_plate(), {}, &paper().camera);
-      if (d.ok()) v.push_back(to_view(d, paper_plate(), "view" + std::to_string(k)));
+      if (d.ok()) v.push_back(plate_view(d, paper_plate(), "view" + std::to_string(k)));
     }
     return v;
   }();

@@ -11,6 +11,34 @@
 
 namespace selfview::calib {
 
+PlateView plate_view(const detect::PlateDetection& d, const detect::PlatePattern& pattern, std::string name) {
+  PlateView v;
+  v.name = std::move(name);
+  for (const auto& p : d.points) {
+    v.plate_points.emplace_back(p.index.x() * pattern.pitch_m, p.index.y() * pattern.pitch_m, 0.0);
+    v.pixels.push_back(p.px);
+  }
+  return v;
+}
+
+Eigen::Matrix<double, 5, 1> camera_params(const CameraModel& c) {
+  Eigen::Matrix<double, 5, 1> q;
+  q << c.fx, c.fy, c.cx, c.cy, c.kdu;
+  return q;
+}
+
+CameraModel camera_from_params(const Eigen::Matrix<double, 5, 1>& q, int width, int height) {
+  CameraModel c;
+  c.width = width;
+  c.height = height;
+  c.fx = q(0);
+  c.fy = q(1);
+  c.cx = q(2);
+  c.cy = q(3);
+  c.kdu = q(4);
+  return c;
+}
+
 Eigen::Matrix3d so3_right_jacobian(const Eigen::Vector3d& w) {
   const double t = w.norm();
   const Eigen::Matrix3d W = hat(w);
@@ -22,14 +50,7 @@ std::optional<Eigen::Vector2d> reproject(const Eigen::Matrix<double, 5, 1>& q, i
                                          const Vector6d& pose, const Eigen::Vector3d& p,
                                          Eigen::Matrix<double, 2, 5>* d_q, Eigen::Matrix<double, 2, 6>* d_pose,
                                          Matrix23d* d_p) {
-  CameraModel cam;
-  cam.width = width;
-  cam.height = height;
-  cam.fx = q(0);
-  cam.fy = q(1);
-  cam.cx = q(2);
-  cam.cy = q(3);
-  cam.kdu = q(4);
+  const CameraModel cam = camera_from_params(q, width, height);
   if (!(cam.fx > 0.0) || !(cam.fy > 0.0)) return std::nullopt;
   const Eigen::Matrix3d R = so3_exp(pose.head<3>());
   const Eigen::Vector3d pc = R * p + pose.tail<3>();
@@ -130,15 +151,7 @@ CameraCalibResult calibrate_camera(const std::vector<PlateView>& views, int widt
       std::vector<cv::Point2d> img;
       for (size_t k = 0; k < views[i].pixels.size(); ++k) {
         // Undistort with the start kdu (0 without a start).
-        CameraModel c0;
-        c0.width = width;
-        c0.height = height;
-        c0.fx = q(0);
-        c0.fy = q(1);
-        c0.cx = q(2);
-        c0.cy = q(3);
-        c0.kdu = q(4);
-        const Eigen::Vector2d u = undistorted_image_coords(c0, views[i].pixels[k]);
+        const Eigen::Vector2d u = undistorted_image_coords(camera_from_params(q, width, height), views[i].pixels[k]);
         obj.emplace_back(views[i].plate_points[k].x(), views[i].plate_points[k].y(), views[i].plate_points[k].z());
         img.emplace_back(u.x() + cx0, u.y() + cy0);
       }

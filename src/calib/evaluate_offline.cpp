@@ -67,15 +67,6 @@ struct Acc {
   }
 };
 
-PlateView view_of(const detect::PlateDetection& d, const detect::PlatePattern& p, const std::string& name) {
-  PlateView v;
-  v.name = name;
-  for (const auto& q : d.points) {
-    v.plate_points.emplace_back(q.index.x() * p.pitch_m, q.index.y() * p.pitch_m, 0.0);
-    v.pixels.push_back(q.px);
-  }
-  return v;
-}
 
 }  // namespace
 
@@ -111,7 +102,7 @@ OfflineEvaluation evaluate_offline(const Scenario& s, const OfflineEvaluationOpt
         std::vector<PlateView> views;
         for (size_t k = 0; k < imgs.size(); ++k) {
           const auto d = detect::detect_plate(imgs[k], pattern, {}, lens);
-          if (d.ok()) views.push_back(view_of(d, pattern, std::to_string(k)));
+          if (d.ok()) views.push_back(plate_view(d, pattern, std::to_string(k)));
         }
         CameraCalibOptions co;
         if (lens) {

@@ -37,24 +37,6 @@ namespace {
 
 using Vector5d = Eigen::Matrix<double, 5, 1>;
 
-Vector5d camera_params(const CameraModel& c) {
-  Vector5d q;
-  q << c.fx, c.fy, c.cx, c.cy, c.kdu;
-  return q;
-}
-
-CameraModel camera_from(const Vector5d& q, int w, int h) {
-  CameraModel c;
-  c.width = w;
-  c.height = h;
-  c.fx = q(0);
-  c.fy = q(1);
-  c.cx = q(2);
-  c.cy = q(3);
-  c.kdu = q(4);
-  return c;
-}
-
 Eigen::Isometry3d iso(const Vector6d& x) {
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
   T.linear() = so3_exp(x.head<3>());
@@ -164,12 +146,7 @@ HandEyeResult calibrate_hand_eye(const cv::Mat& gray, const CameraModel& camera_
   // coarser lattice tolerance first, the camera-based gate after the fit.
   res.plate = detect::detect_plate(gray, pattern, options.plate, options.single_image ? nullptr : &camera_in);
   if (!res.plate.ok()) throw HandEyeError("the calibration plate was not found: " + *res.plate.rejected);
-  PlateView view;
-  view.name = "pcc";
-  for (const auto& p : res.plate.points) {
-    view.plate_points.emplace_back(p.index.x() * pattern.pitch_m, p.index.y() * pattern.pitch_m, 0.0);
-    view.pixels.push_back(p.px);
-  }
+  PlateView view = plate_view(res.plate, pattern, "pcc");
   CameraCalibOptions co;
   co.start = camera_in;
   co.fix_principal_point = true;
@@ -182,12 +159,7 @@ HandEyeResult calibrate_hand_eye(const cv::Mat& gray, const CameraModel& camera_
   if (options.single_image) {  // with the refined camera, the perspective-bias correction is closer
     res.plate = detect::detect_plate(gray, pattern, options.plate, &pc.camera);
     if (!res.plate.ok()) throw HandEyeError("the calibration plate was not found: " + *res.plate.rejected);
-    view.plate_points.clear();
-    view.pixels.clear();
-    for (const auto& p : res.plate.points) {
-      view.plate_points.emplace_back(p.index.x() * pattern.pitch_m, p.index.y() * pattern.pitch_m, 0.0);
-      view.pixels.push_back(p.px);
-    }
+    view = plate_view(res.plate, pattern, "pcc");
     co.start = pc.camera;
     pc = calibrate_camera({view}, W, H, co);
   }
@@ -264,7 +236,7 @@ HandEyeResult calibrate_hand_eye(const cv::Mat& gray, const CameraModel& camera_
         q = x.head(5);
         q(1) = q(0) * cam.fy / cam.fx;  // aspect held
       }
-      const CameraModel c = camera_from(q, W, H);
+      const CameraModel c = camera_from_params(q, W, H);
       const Eigen::Isometry3d cp = motion_exp(x.segment(nq, 6)) * cam_from_plate;
       std::vector<Eigen::Vector2d> p;
       p.resize(size_t(n));
@@ -378,7 +350,7 @@ HandEyeResult calibrate_hand_eye(const cv::Mat& gray, const CameraModel& camera_
 
     HandEyeEstimate& e = res.joint;
     e = HandEyeEstimate();
-    e.camera = camera_from(q, W, H);
+    e.camera = camera_from_params(q, W, H);
     e.cam_from_plate = iso(pose);
     e.plate_from_gripper = planar_motion(std::cos(g(0)), std::sin(g(0)), g(1), g(2));
     e.cam_from_gripper = e.cam_from_plate * e.plate_from_gripper;
@@ -434,7 +406,7 @@ HandEyeResult calibrate_hand_eye(const cv::Mat& gray, const CameraModel& camera_
     const Vector5d q0 = camera_params(camera_in);
     auto seq_of = [&](const Vector5d& q) {
       CameraCalibOptions c2 = co;
-      c2.start = camera_from(q, W, H);
+      c2.start = camera_from_params(q, W, H);
       const CameraCalibResult p2 = calibrate_camera({view}, W, H, c2);
       const auto s2 = solve_sequential(c2.start, p2.cam_from_plate[0], gpts, px, res.inferred_points, inner_used);
       if (!s2) throw HandEyeError("the PCC solve is unstable in the camera's intrinsics");

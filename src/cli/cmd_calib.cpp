@@ -99,13 +99,7 @@ void run_calibrate_camera(const CameraArgs& a) {
     for (size_t i = 0; i < imgs.size(); ++i) {
       const detect::PlateDetection d = detect::detect_plate(imgs[i], pattern, {}, cam);
       if (!d.ok()) throw std::runtime_error(a.images[i] + ": the plate " + a.pattern + " was not found: " + *d.rejected);
-      calib::PlateView v;
-      v.name = a.images[i];
-      for (const auto& p : d.points) {
-        v.plate_points.emplace_back(p.index.x() * pattern.pitch_m, p.index.y() * pattern.pitch_m, 0.0);
-        v.pixels.push_back(p.px);
-      }
-      views.push_back(std::move(v));
+      views.push_back(calib::plate_view(d, pattern, a.images[i]));
     }
     return views;
   };

@@ -24,6 +24,7 @@
 #include <Eigen/Geometry>
 
 #include "selfview/camera.h"
+#include "selfview/detect/plate.h"
 #include "selfview/lie.h"
 
 namespace selfview::calib {
@@ -35,6 +36,14 @@ struct PlateView {
   std::vector<Eigen::Vector3d> plate_points;
   std::vector<Eigen::Vector2d> pixels;
 };
+
+/// A plate detection as a view: each point at (col, row) x pitch on the plate's z = 0.
+PlateView plate_view(const detect::PlateDetection& d, const detect::PlatePattern& pattern, std::string name);
+
+/// The camera's intrinsics as the vector (fx, fy, cx, cy, kdu) the solvers
+/// work on, and back (with the image size).
+Eigen::Matrix<double, 5, 1> camera_params(const CameraModel& c);
+CameraModel camera_from_params(const Eigen::Matrix<double, 5, 1>& q, int width, int height);
 
 struct CameraCalibOptions {
   bool fix_principal_point = false;  ///< hold cx, cy at the start (image centre unless `start` gives one)
