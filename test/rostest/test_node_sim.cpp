@@ -23,12 +23,20 @@
 
 #include "selfview/calib/files.h"
 #include "selfview/lie.h"
+#include "selfview/node/sim_source.h"
 #include "selfview/scenario.h"
 
 namespace {
 
 constexpr double kFps = 30.0;
 constexpr double kTolMm = 0.05, kTolDeg = 0.01;
+// The accuracy is checked this long after each change (the start, each scripted
+// disturbance, the camera's return, ~reset, ~calibrate_offline), over ten frames
+// that end before the timeline's next event. A disturbance resets the filter
+// (jump detector), which then gathers information again: 2.5 s is 1.25 of the
+// default time constant (2 s), 71% of its steady-state information.
+constexpr double kSettleS = 2.5;
+constexpr int kCheckFrames = 10;
 
 struct Recorder {
   std::mutex m;
@@ -79,6 +87,17 @@ class NodeSim : public ::testing::Test {
     const ros::WallTime until = ros::WallTime::now() + ros::WallDuration(40.0);
     while (!nh_->getParam("/selfview/sim/start_time", t0_) && ros::WallTime::now() < until) ros::WallDuration(0.05).sleep();
     ASSERT_GT(t0_, 0.0) << "the node did not start its simulated camera";
+    std::string timeline;
+    ASSERT_TRUE(nh_->getParam("/selfview/sim/timeline", timeline));
+    for (const auto& e : selfview::node::load_sim_timeline(timeline).events) events_.push_back(e.t_s);
+  }
+  /// The time of the accuracy check after a change at t: the settle window, and
+  /// the ten frames must end before the next event of the timeline.
+  static double check_after(double t) {
+    const double at = t + kSettleS, end = at + (kCheckFrames + 1) / kFps;
+    for (double e : events_)
+      if (e > t) EXPECT_LT(end, e) << "the check after t = " << t << " s would run into the event at " << e << " s";
+    return at;
   }
   /// Sleep until simulation time t.
   static void wait_until(double t) {
@@ -97,7 +116,7 @@ class NodeSim : public ::testing::Test {
   /// tolerance by the test WithinTolerance, and against a loose sanity bound here.
   static void expect_matches_truth(const char* when) {
     double worst_mm = 0, worst_deg = 0;
-    for (int i = 0; i < 10; ++i) {  // ten frames, each within the tolerance
+    for (int i = 0; i < kCheckFrames; ++i) {  // ten frames, each within the tolerance
       auto e = error_now();
       worst_mm = std::max(worst_mm, e.first);
       worst_deg = std::max(worst_deg, e.second);
@@ -121,6 +140,7 @@ class NodeSim : public ::testing::Test {
   static ros::Subscriber *tf_sub_, *diag_sub_;
   static ros::AsyncSpinner* spinner_;
   static double t0_;
+  static std::vector<double> events_;  // the timeline's event times (s)
 };
 ros::NodeHandle* NodeSim::nh_;
 tf2_ros::Buffer* NodeSim::buffer_;
@@ -129,14 +149,15 @@ Recorder* NodeSim::rec_;
 ros::Subscriber *NodeSim::tf_sub_, *NodeSim::diag_sub_;
 ros::AsyncSpinner* NodeSim::spinner_;
 double NodeSim::t0_ = 0.0;
+std::vector<double> NodeSim::events_;
 std::vector<NodeSim::Accuracy> NodeSim::accuracy_;
 
 // The tests walk the node's one timeline in order (gtest keeps declaration order).
 TEST_F(NodeSim, RateDirectionAndDisturbances) {
   // --- before any disturbance: rate, direction, accuracy ----------------------
-  wait_until(2.9);
-  const int tf_n = rec_->count_tf(t0_ + 0.9, t0_ + 2.9), truth_n = rec_->count_truth(t0_ + 0.9, t0_ + 2.9);
-  std::printf("[node_sim] 0.9-2.9 s: %d frames, %d tf (nominal %.0f)\n", truth_n, tf_n, 2.0 * kFps);
+  wait_until(check_after(0.0));
+  const int tf_n = rec_->count_tf(t0_ + 0.5, t0_ + 2.5), truth_n = rec_->count_truth(t0_ + 0.5, t0_ + 2.5);
+  std::printf("[node_sim] 0.5-2.5 s: %d frames, %d tf (nominal %.0f)\n", truth_n, tf_n, 2.0 * kFps);
   EXPECT_GE(tf_n, static_cast<int>(std::ceil(0.95 * 2.0 * kFps))) << "tf below 95% of the frame rate";
   EXPECT_LE(tf_n, truth_n) << "a tf without a frame";
 
@@ -157,9 +178,10 @@ TEST_F(NodeSim, RateDirectionAndDisturbances) {
   expect_matches_truth("before the disturbances");
 
   // --- cable pull at 3 s (update), loosened mount at 6.5 s (recalibration) ----
-  wait_until(5.5);
+  ASSERT_GE(events_.size(), 3u);
+  wait_until(check_after(events_[0]));
   expect_matches_truth("after the cable pull");
-  wait_until(9.0);
+  wait_until(check_after(events_[1]));
   expect_matches_truth("after the loosened mount");
 }
 
@@ -171,6 +193,7 @@ TEST_F(NodeSim, SourceStopsAndRecovers) {
   wait_until(13.5);
   EXPECT_GE(rec_->count_tf(t0_ + 12.5, t0_ + 13.5), static_cast<int>(0.95 * kFps) - 1) << "no recovery";
   EXPECT_EQ(rec_->last_diag_level(ros::Time::now().toSec() - 0.6), diagnostic_msgs::DiagnosticStatus::OK);
+  wait_until(check_after(12.0));  // the camera is back at 12 s
   expect_matches_truth("after the camera came back");
 }
 
@@ -192,14 +215,14 @@ TEST_F(NodeSim, Services) {
   ASSERT_TRUE(ros::service::call("/selfview/reset", t));
   EXPECT_TRUE(t.response.success) << t.response.message;
   // ... and the on-line loop finds the disturbed pose again.
-  ros::WallDuration(1.5).sleep();
+  ros::WallDuration(kSettleS).sleep();
   expect_matches_truth("after ~reset");
 
   // ~calibrate_offline: the simulated robot parks the gripper on the plate.
   ASSERT_TRUE(ros::service::call("/selfview/calibrate_offline", t));
   EXPECT_TRUE(t.response.success) << t.response.message;
   std::printf("[node_sim] calibrate_offline: %s\n", t.response.message.c_str());
-  ros::WallDuration(1.0).sleep();
+  ros::WallDuration(kSettleS).sleep();
   const int after = rec_->count_tf(ros::Time::now().toSec() - 0.9, ros::Time::now().toSec());
   EXPECT_GT(after, 20) << "tf continues after the off-line calibration";
   expect_matches_truth("after ~calibrate_offline");
