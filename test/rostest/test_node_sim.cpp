@@ -257,13 +257,20 @@ TEST_F(NodeSim, Reconfigure) {
 // The issue's tolerance: gripper -> camera within 0.05 mm and 0.01 deg of the truth after each
 // scripted disturbance (worst of ten consecutive frames each time).
 //
-// NOT MET, so disabled from the default run (issue 7 stays open; README "The ROS 1 node"): the
-// published gripper_from_cam is 0.01-0.04 deg and up to 0.08 mm off the truth, already before any
-// disturbance. It looks like the weakly observed mode of a small planar target, a turn of the camera
-// about the fingertips (0.04 deg x ~110 mm = the 0.08 mm of camera-centre error; the image-level
-// evaluation's TCP errors are a few micrometres), probably left un-averaged by the filter because
-// the static simulated scene repeats the corner extractor's small biases. Not pinned down yet.
-// Run it with --gtest_also_run_disabled_tests.
+// NOT MET, so disabled from the default run (issue 7 stays open; README "The ROS 1 node"). Run it
+// with --gtest_also_run_disabled_tests (or GTEST_ALSO_RUN_DISABLED_TESTS=1). Measured (2026-12-13):
+// 0.016 deg before the disturbances, 0.010-0.021 deg after them; every mm figure is within 0.05 mm.
+// The cause is a fixed bias, not noise the filter leaves: scripts/dev/sim_static_bias.cpp (the node's
+// SimSource and OnlineCalibrator without ROS) on the start pose gives single-frame rotation errors of
+// std 0.023 / 0.020 deg about camera x / y around a mean of 0.016 deg, and the filter (no jump reset
+// fires in a static segment) converges to that mean. The simulator's renderer is deterministic, so
+// every frame of a static pose has the same radiance (the cache is exact, not the cause) and only
+// the sensor noise changes; the extracted corners carry the same 0.01-0.05 px offsets from the true
+// projection in every frame, and the weakly observed turn of the camera about the fingertips turns
+// them into ~0.01 deg. About half is the renderer's 34-sample pixel integration (144 samples: mean
+// 0.009 deg at the start pose, 0.006 deg after the cable pull); the rest is the corner extractor's
+// own bias on these images (a signed, re-centred gradient centroid removes the bright-side pull of
+// rectified shot noise but not that, and let an occluder's corner through: not kept).
 TEST_F(NodeSim, DISABLED_WithinTolerance) {
   ASSERT_GE(accuracy_.size(), 3u);
   for (const auto& a : accuracy_) {
