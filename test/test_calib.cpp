@@ -102,8 +102,12 @@ TEST(CalibJacobians, CostFunctionsMatchFiniteDifferences) {
   double pose[6] = {0.6, 0.05, -0.1, 0.002, -0.003, 0.1};
   double g[3] = {0.2, 0.003, -0.002};
   double ab[2] = {0.025, 0.008};
+  // A corner's full 2x2 weight (its own covariance), not only a scalar sigma.
+  Eigen::Matrix2d corner_cov;
+  corner_cov << 0.004, -0.0015, -0.0015, 0.0012;
+  const Eigen::Matrix2d sqrt_info = Eigen::Matrix2d(corner_cov.llt().matrixL()).inverse();
   const PlanarPointCost planar(768, 576, Eigen::Vector3d(0.025, -0.008, 0.0), Eigen::Vector2d(1, -1),
-                               Eigen::Vector2d(400, 300), 1.0, 0.07);
+                               Eigen::Vector2d(400, 300), 1.0, sqrt_info);
   const ReprojectionCost disc(768, 576, Eigen::Vector3d(0.01, 0.02, 0.0), Eigen::Vector2d(380, 250), 1.0, 0.01);
   std::vector<double*> blocks = {q, pose, g, ab};
   const std::vector<int> sizes = {5, 6, 3, 2};
@@ -118,6 +122,14 @@ TEST(CalibJacobians, CostFunctionsMatchFiniteDifferences) {
     }
     double r[2];
     ASSERT_TRUE(c.Evaluate(blocks.data(), r, jp.data()));
+    if (which == 0) {  // the whitened residual's squared norm is the Mahalanobis distance
+      double r0[2];
+      ASSERT_TRUE(PlanarPointCost(768, 576, Eigen::Vector3d(0.025, -0.008, 0.0), Eigen::Vector2d(1, -1),
+                                  Eigen::Vector2d(400, 300), 1.0, 1.0)
+                      .Evaluate(blocks.data(), r0, nullptr));
+      const Eigen::Vector2d d(r0[0], r0[1]);
+      EXPECT_NEAR(Eigen::Vector2d(r[0], r[1]).squaredNorm(), d.dot(corner_cov.inverse() * d), 1e-9 * d.squaredNorm() / 1e-3);
+    }
     for (int b = 0; b < nb; ++b) {
       for (int k = 0; k < sizes[size_t(b)]; ++k) {
         if (b == 0 && k == 1) continue;  // fy is tied to fx
@@ -192,6 +204,39 @@ TEST(CameraCalib, NoiseFreeSyntheticViewsRecoverTheCamera) {
   EXPECT_NEAR(r1.camera.kdu, square.kdu, 1e-8);
   EXPECT_EQ(r1.camera.cx, truth.cx);
   EXPECT_EQ(r1.std.count("cx"), 0u);
+}
+
+TEST(CameraCalib, SingleViewFocalExcessInflatesOnlyWhatMovesWithF) {
+  // A tilted single view with seeded white noise; the focal excess k must
+  // multiply f's variance by 1 + k and leave the covariance given f alone.
+  const CameraModel truth = CameraModel::paper(768, 576, 962.0, 1.9e-7);
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = so3_exp(Eigen::Vector3d(0.55, 0.05, 0.1));
+  T.translation() = Eigen::Vector3d(0.0, 0.0, 0.12) - T.linear() * Eigen::Vector3d(0.035, 0.035, 0);
+  std::mt19937_64 rng(11);
+  std::normal_distribution<double> noise(0.0, 0.01);
+  PlateView v;
+  for (int i = 0; i < 8; ++i)
+    for (int j = 0; j < 8; ++j) {
+      const Eigen::Vector3d p(0.01 * i, 0.01 * j, 0);
+      v.plate_points.push_back(p);
+      v.pixels.push_back(*project(truth, T * p) + Eigen::Vector2d(noise(rng), noise(rng)));
+    }
+  CameraCalibOptions o;
+  o.start = truth;
+  const auto white = calibrate_camera({v}, 768, 576, o);
+  o.focal_excess_variance = 0.6;
+  const auto excess = calibrate_camera({v}, 768, 576, o);
+  EXPECT_DOUBLE_EQ(excess.camera.fx, white.camera.fx);  // the estimate is the same
+  const auto& A = white.first_view_covariance;
+  const auto& B = excess.first_view_covariance;
+  EXPECT_NEAR(B(0, 0), 1.6 * A(0, 0), 1e-9 * A(0, 0));
+  EXPECT_NEAR(excess.std.at("fx"), std::sqrt(1.6) * white.std.at("fx"), 1e-9);
+  const Eigen::Matrix<double, 11, 11> given_f_a = A - A.col(0) * A.row(0) / A(0, 0);
+  const Eigen::Matrix<double, 11, 11> given_f_b = B - B.col(0) * B.row(0) / B(0, 0);
+  EXPECT_LT((given_f_a - given_f_b).norm(), 1e-9 * A.norm());
+  // The pose's depth moves with f in a single view: it gains variance too.
+  EXPECT_GT(excess.pose_covariance[0](5, 5), 1.2 * white.pose_covariance[0](5, 5));
 }
 
 TEST(CameraCalib, AgreesWithOpenCvAndVispOnTheSameDetections) {
@@ -430,7 +475,7 @@ TEST(CalibCli, BadInputsGiveClearErrorsAndWriteNothing) {
 // ---------------------------------------------------------------- accuracy (few trials, margins)
 TEST(OfflineAccuracy, ShortRunMeetsTheTargetsWithMargin) {
   OfflineEvaluationOptions o;
-  o.trials = 10;
+  o.trials = 30;
   o.seed = 77;
   o.plate_views = 5;
   const OfflineEvaluation ev = evaluate_offline(paper(), o);
@@ -443,13 +488,26 @@ TEST(OfflineAccuracy, ShortRunMeetsTheTargetsWithMargin) {
       for (int k = 0; k < 3; ++k) EXPECT_LT(r.tcp_err_rms_mm(k), 0.05);
       EXPECT_LT(r.rot_err_rms_deg, 0.02);
     }
-    // Ten trials: the scatter / predicted ratio is itself uncertain by ~25 %, and one
-    // PCC image with a corner at the front-end's worst (0.19 px) weighs on it.
+    // Thirty trials: the scatter / predicted ratio is itself uncertain by ~13 %, and one
+    // PCC image with a corner far off (the front-end's worst is 0.19 px) weighs on it:
+    // with ten trials (seed 77) the single image's sequential rotation came out at 2.1x
+    // its prediction.
     for (int k = 0; k < 3; ++k) {
       EXPECT_LT(r.tcp_err_rms_mm(k), 2.0 * r.tcp_pred_std_mm(k)) << "axis " << k;
       EXPECT_GT(r.tcp_err_rms_mm(k), 0.25 * r.tcp_pred_std_mm(k)) << "axis " << k;
     }
     EXPECT_LT(r.rot_err_rms_deg, 2.0 * r.rot_pred_deg);
+    EXPECT_GT(r.rot_err_rms_deg, 0.25 * r.rot_pred_deg);
+    if (r.mode == "single-image") {
+      EXPECT_LT(r.f_err_rms_px, 2.0 * r.f_pred_std_px);
+      EXPECT_GT(r.f_err_rms_px, 0.25 * r.f_pred_std_px);
+    }
   }
   EXPECT_GT(ev.corner_err_rms_px, 0.0);
+  // The corner model's measurement: the extractor's covariance, scaled about
+  // each corner's mean, is near kPccCornerCovScale (1.19 over 300 trials).
+  EXPECT_GT(ev.corner_cov_scale_measured, 0.8);
+  EXPECT_LT(ev.corner_cov_scale_measured, 1.6);
+  EXPECT_EQ(ev.single_view_focal_trials, o.trials);
+  EXPECT_GT(ev.single_view_focal_variance_ratio, 0.0);
 }

@@ -300,6 +300,14 @@ CameraCalibResult calibrate_camera(const std::vector<PlateView>& views, int widt
       }
     }
   }
+  if (views.size() == 1 && free_q > 0 && !opt.fix_focal && opt.focal_excess_variance > 0.0 &&
+      res.first_view_covariance(0, 0) > 0.0) {
+    Eigen::Matrix<double, 11, 11>& F = res.first_view_covariance;
+    const Eigen::Matrix<double, 11, 1> c = F.col(0);
+    F += opt.focal_excess_variance / c(0) * c * c.transpose();
+    res.intrinsics_covariance = F.topLeftCorner<5, 5>();
+    res.pose_covariance[0] = F.bottomRightCorner<6, 6>();
+  }
   const auto& C = res.intrinsics_covariance;
   const char* names[5] = {"fx", "fy", "cx", "cy", "kdu"};
   for (int k = 0; k < 5; ++k)

@@ -52,10 +52,16 @@ class ReprojectionCost final : public ceres::SizedCostFunction<2, 5, 6> {
 /// half sides ab = (a, b) a parameter block (the inferred-gripper mode).
 class PlanarPointCost final : public ceres::SizedCostFunction<2, 5, 6, 3, 2> {
  public:
+  /// Isotropic noise: sigma per coordinate.
   PlanarPointCost(int w, int h, Eigen::Vector3d g, Eigen::Vector2d signs, Eigen::Vector2d obs, double aspect,
                   double sigma)
+      : PlanarPointCost(w, h, std::move(g), std::move(signs), std::move(obs), aspect,
+                        Eigen::Matrix2d(Eigen::Matrix2d::Identity() / sigma)) {}
+  /// General noise: residual = sqrt_info (projected - observed), sqrt_info^T sqrt_info = covariance^-1.
+  PlanarPointCost(int w, int h, Eigen::Vector3d g, Eigen::Vector2d signs, Eigen::Vector2d obs, double aspect,
+                  const Eigen::Matrix2d& sqrt_info)
       : w_(w), h_(h), g_(std::move(g)), signs_(std::move(signs)), obs_(std::move(obs)), aspect_(aspect),
-        inv_sigma_(1.0 / sigma) {}
+        inv_sigma_(sqrt_info) {}
 
   bool Evaluate(double const* const* params, double* residuals, double** jacobians) const override {
     Eigen::Matrix<double, 5, 1> q = Eigen::Map<const Eigen::Matrix<double, 5, 1>>(params[0]);
@@ -72,7 +78,7 @@ class PlanarPointCost final : public ceres::SizedCostFunction<2, 5, 6, 3, 2> {
     const bool want = jacobians != nullptr;
     const auto px = reproject(q, w_, h_, pose, P, want ? &dq : nullptr, want ? &dpose : nullptr, want ? &dP : nullptr);
     if (!px) return false;
-    { Eigen::Map<Eigen::Vector2d> m4_(residuals); m4_ = (*px - obs_) * inv_sigma_; }
+    { Eigen::Map<Eigen::Vector2d> m4_(residuals); m4_ = inv_sigma_ * (*px - obs_); }
     if (!jacobians) return true;
     if (aspect_ > 0.0) {
       dq.col(0) += aspect_ * dq.col(1);
@@ -87,15 +93,15 @@ class PlanarPointCost final : public ceres::SizedCostFunction<2, 5, 6, 3, 2> {
       dP_dab.col(0) << c * signs_.x(), s * signs_.x(), 0;
       dP_dab.col(1) << -s * signs_.y(), c * signs_.y(), 0;
     }
-    if (jacobians[0]) { Eigen::Map<Eigen::Matrix<double, 2, 5, Eigen::RowMajor>> m5_(jacobians[0]); m5_ = dq * inv_sigma_; }
-    if (jacobians[1]) { Eigen::Map<Eigen::Matrix<double, 2, 6, Eigen::RowMajor>> m6_(jacobians[1]); m6_ = dpose * inv_sigma_; }
+    if (jacobians[0]) { Eigen::Map<Eigen::Matrix<double, 2, 5, Eigen::RowMajor>> m5_(jacobians[0]); m5_ = inv_sigma_ * dq; }
+    if (jacobians[1]) { Eigen::Map<Eigen::Matrix<double, 2, 6, Eigen::RowMajor>> m6_(jacobians[1]); m6_ = inv_sigma_ * dpose; }
     if (jacobians[2]) {
       Eigen::Map<Eigen::Matrix<double, 2, 3, Eigen::RowMajor>> J2(jacobians[2]);
-      J2 = dP * dP_dg * inv_sigma_;
+      J2 = inv_sigma_ * dP * dP_dg;
     }
     if (jacobians[3]) {
       Eigen::Map<Eigen::Matrix<double, 2, 2, Eigen::RowMajor>> J3(jacobians[3]);
-      J3 = dP * dP_dab * inv_sigma_;
+      J3 = inv_sigma_ * dP * dP_dab;
     }
     return true;
   }
@@ -106,7 +112,7 @@ class PlanarPointCost final : public ceres::SizedCostFunction<2, 5, 6, 3, 2> {
   Eigen::Vector2d signs_;  ///< (0, 0): fixed gripper point
   Eigen::Vector2d obs_;
   double aspect_;
-  double inv_sigma_;
+  Eigen::Matrix2d inv_sigma_;  ///< square-root information
 };
 
 }  // namespace selfview::calib

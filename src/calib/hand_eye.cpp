@@ -3,6 +3,9 @@
 #include <cmath>
 #include <functional>
 
+#include <Eigen/Cholesky>
+#include <Eigen/LU>
+
 #include <ceres/ceres.h>
 
 #include "costs.h"
@@ -15,6 +18,12 @@ Eigen::Matrix3d tcp_covariance(const Eigen::Isometry3d& cam_from_gripper, const 
   J.leftCols<3>() = -hat(cam_from_gripper.translation());
   J.rightCols<3>() = Eigen::Matrix3d::Identity();
   return J * covariance * J.transpose();
+}
+
+Eigen::Matrix2d corner_covariance(const detect::CornerQuality& q, const HandEyeOptions& o) {
+  if (o.corner_sigma_px > 0.0) return o.corner_sigma_px * o.corner_sigma_px * Eigen::Matrix2d::Identity();
+  return o.corner_cov_scale * o.corner_cov_scale * q.covariance_px2 +
+         o.corner_bias_px * o.corner_bias_px * Eigen::Matrix2d::Identity();
 }
 
 HandEyeFile to_hand_eye_file(const HandEyeEstimate& e, const std::string& image, const std::string& method,
@@ -137,7 +146,9 @@ HandEyeResult calibrate_hand_eye(const cv::Mat& gray, const CameraModel& camera_
     throw std::invalid_argument("hand-eye: the image is " + std::to_string(gray.cols) + "x" +
                                 std::to_string(gray.rows) + " but the camera is " + std::to_string(camera_in.width) +
                                 "x" + std::to_string(camera_in.height));
-  if (!(options.corner_sigma_px > 0.0)) throw std::invalid_argument("hand-eye: corner_sigma_px must be positive");
+  if (!(options.corner_sigma_px >= 0.0) || !(options.corner_cov_scale >= 0.0) || !(options.corner_bias_px >= 0.0) ||
+      !(options.corner_sigma_px > 0.0 || options.corner_cov_scale > 0.0 || options.corner_bias_px > 0.0))
+    throw std::invalid_argument("hand-eye: the corner noise model must be non-negative and not zero");
   const int W = camera_in.width, H = camera_in.height;
   HandEyeResult res;
 
@@ -155,6 +166,9 @@ HandEyeResult calibrate_hand_eye(const cv::Mat& gray, const CameraModel& camera_
     co.fix_focal = true;
     co.fix_kdu = true;
   }
+  const double focal_excess =
+      options.single_image && pattern.kind == detect::PlatePattern::Kind::kCircles ? options.focal_excess_variance : 0.0;
+  co.focal_excess_variance = focal_excess;
   CameraCalibResult pc = calibrate_camera({view}, W, H, co);
   if (options.single_image) {  // with the refined camera, the perspective-bias correction is closer
     res.plate = detect::detect_plate(gray, pattern, options.plate, &pc.camera);
@@ -208,6 +222,10 @@ HandEyeResult calibrate_hand_eye(const cv::Mat& gray, const CameraModel& camera_
     gpts.push_back(fe.gripper_points[size_t(i)].in_gripper);
     px.push_back(res.corners[size_t(i)].px);
     res.corner_names.push_back(fe.gripper_points[size_t(i)].name);
+    const Eigen::Matrix2d C = corner_covariance(res.corners[size_t(i)].quality, options);
+    if (!(C.determinant() > 0.0) || !C.allFinite())
+      throw HandEyeError("corner " + fe.gripper_points[size_t(i)].name + " has no usable covariance");
+    res.corner_covariances_px2.push_back(C);
   }
 
   // 3. Sequential: eqs 8-10 after the plate calibration, and its covariance
@@ -249,8 +267,8 @@ HandEyeResult calibrate_hand_eye(const cv::Mat& gray, const CameraModel& camera_
     Eigen::MatrixXd S = Eigen::MatrixXd::Zero(x0.size(), x0.size());
     if (nq) S.topLeftCorner(11, 11) = pc.first_view_covariance;
     else S.topLeftCorner(6, 6) = pc.pose_covariance[0];
-    S.bottomRightCorner(2 * n, 2 * n) =
-        options.corner_sigma_px * options.corner_sigma_px * Eigen::MatrixXd::Identity(2 * n, 2 * n);
+    for (int i = 0; i < n; ++i)
+      S.block(nq + 6 + 2 * i, nq + 6 + 2 * i, 2, 2) = res.corner_covariances_px2[size_t(i)];
     e.covariance = J * S * J.transpose();
     e.tcp_covariance_m2 = tcp_covariance(e.cam_from_gripper, e.covariance);
     for (size_t i = 0; i < used.size(); ++i) {
@@ -310,7 +328,8 @@ HandEyeResult calibrate_hand_eye(const cv::Mat& gray, const CameraModel& camera_
       if (res.inferred_points && !inner) continue;  // free coordinates: no information on the pose
       const Eigen::Vector2d signs = res.inferred_points ? Eigen::Vector2d(gpts[i].x() > 0 ? 1 : -1, gpts[i].y() > 0 ? 1 : -1)
                                                         : Eigen::Vector2d::Zero();
-      problem.AddResidualBlock(new PlanarPointCost(W, H, gpts[i], signs, px[i], aspect, options.corner_sigma_px),
+      const Eigen::Matrix2d L = res.corner_covariances_px2[i].llt().matrixL();
+      problem.AddResidualBlock(new PlanarPointCost(W, H, gpts[i], signs, px[i], aspect, Eigen::Matrix2d(L.inverse())),
                                loss(), q.data(), pose.data(), g.data(), ab.data());
       joint_used.push_back(int(i));
     }
@@ -347,6 +366,10 @@ HandEyeResult calibrate_hand_eye(const cv::Mat& gray, const CameraModel& camera_
       throw HandEyeError("the joint refinement's covariance is singular (too few corners to fix the gripper's turn?)");
     Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> C(dim, dim);
     cov.GetCovarianceMatrix(blocks, C.data());
+    if (nq && focal_excess > 0.0 && C(0, 0) > 0.0) {  // as calibrate_camera's, on the joint covariance
+      const Eigen::VectorXd c = C.col(0);
+      C += focal_excess / c(0) * c * c.transpose();
+    }
 
     HandEyeEstimate& e = res.joint;
     e = HandEyeEstimate();

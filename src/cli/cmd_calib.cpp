@@ -151,7 +151,7 @@ void run_calibrate_camera(const CameraArgs& a) {
 struct HandEyeArgs {
   std::string camera, plate, gripper, image, out, json_out, debug_image, method = "joint";
   bool single_image = false;
-  double corner_sigma = calib::kPccCornerSigmaPx;
+  double corner_sigma = 0.0;
 };
 
 cv::Mat debug_image(const cv::Mat& grey, const calib::HandEyeResult& r, const calib::HandEyeEstimate& e) {
@@ -197,7 +197,9 @@ void run_calibrate_hand_eye(const HandEyeArgs& a) {
             {"inferred_gripper_points", r.inferred_points},
             {"plate_points", r.plate.points.size()},
             {"disc_sigma_px", r.disc_sigma_px},
-            {"corner_sigma_px", a.corner_sigma},
+            {"corner_noise", a.corner_sigma > 0.0 ? json{{"sigma_px", a.corner_sigma}}
+                                                  : json{{"cov_scale", opt.corner_cov_scale},
+                                                         {"bias_px", opt.corner_bias_px}}},
             {"cam_from_gripper", sim::matrix_json(e.cam_from_gripper)},
             {"gripper_points", points_json(e.gripper_points)},
             {"tcp_covariance_m2", cov_json(e.tcp_covariance_m2)},
@@ -285,7 +287,9 @@ SELFVIEW_CLI_COMMAND(calibrate_hand_eye) {
       ->check(CLI::IsMember({"joint", "sequential"}));
   c->add_flag("--single-image", a->single_image,
               "estimate f and kappa from this image too (the paper's off-line mode); principal point and aspect held");
-  c->add_option("--corner-sigma-px", a->corner_sigma, "fingertip corner noise per coordinate, pixels (measured)")
+  c->add_option("--corner-sigma-px", a->corner_sigma,
+                "one fingertip corner noise per coordinate, pixels, for every corner (default: each corner's own "
+                "covariance from the extractor, scaled as measured; see kPccCornerCovScale)")
       ->check(CLI::PositiveNumber);
   c->callback([a] { run_calibrate_hand_eye(*a); });
 }

@@ -32,7 +32,8 @@ namespace {
 
 int run_evaluate(const std::string& scenario_path, const std::string& mode, const std::string& json_out,
                  std::optional<int> trials, std::optional<std::uint64_t> seed,
-                 std::optional<double> sigma, bool quiet) {
+                 std::optional<double> sigma, bool quiet, bool per_trial, std::optional<double> cov_scale,
+                 std::optional<double> bias_px, std::optional<double> focal_excess) {
   const selfview::Scenario s = selfview::load_scenario(scenario_path);
   selfview::EvaluationOptions opt;
   opt.trials = trials;
@@ -43,6 +44,10 @@ int run_evaluate(const std::string& scenario_path, const std::string& mode, cons
     if (trials) oo.trials = *trials;
     oo.seed = seed.value_or(s.seed);
     if (sigma) oo.corner_sigma_px = *sigma;
+    oo.per_trial = per_trial;
+    if (cov_scale) oo.corner_cov_scale = *cov_scale;
+    if (bias_px) oo.corner_bias_px = *bias_px;
+    if (focal_excess) oo.focal_excess_variance = *focal_excess;
     const auto ev = selfview::calib::evaluate_offline(s, oo);
     if (!json_out.empty()) selfview::write_file_atomic(json_out, selfview::calib::to_json(ev).dump(2) + "\n");
     if (!quiet) std::cout << selfview::calib::format_table(ev);
@@ -206,7 +211,8 @@ int main(int argc, char** argv) {
   std::optional<int> trials;
   std::optional<std::uint64_t> seed;
   std::optional<double> sigma;
-  bool quiet = false;
+  bool quiet = false, per_trial = false;
+  std::optional<double> cov_scale, bias_px, focal_excess;
   CLI::App* eval = app.add_subcommand(
       "evaluate", "Run the on-line methods on a scenario's disturbance cases and report TCP errors");
   eval->add_option("scenario", scenario, "scenario YAML file")->required()->check(CLI::ExistingFile);
@@ -223,6 +229,16 @@ int main(int argc, char** argv) {
   eval->add_option("--sigma-px", sigma, "corner noise in pixels (overrides the file)")
       ->check(CLI::NonNegativeNumber);
   eval->add_flag("--quiet", quiet, "do not print the table");
+  eval->add_option("--corner-cov-scale", cov_scale,
+                   "offline: the corner model's scale of the extractor's covariance (default kPccCornerCovScale)")
+      ->check(CLI::NonNegativeNumber);
+  eval->add_option("--corner-bias-px", bias_px, "offline: the corner model's bias term (default kPccCornerBiasPx)")
+      ->check(CLI::NonNegativeNumber);
+  eval->add_option("--focal-excess", focal_excess,
+                   "offline: the single-image discs' excess f variance (default kDiscFocalExcessVariance)")
+      ->check(CLI::NonNegativeNumber);
+  eval->add_flag("--per-trial", per_trial,
+                 "offline: add every trial's errors, covariances and detections against the truth to the JSON");
 
   RenderArgs ra;
   CLI::App* render = app.add_subcommand(
@@ -272,7 +288,7 @@ int main(int argc, char** argv) {
     return 2;
   }
   try {
-    if (eval->parsed()) return run_evaluate(scenario, mode, json_out, trials, seed, sigma, quiet);
+    if (eval->parsed()) return run_evaluate(scenario, mode, json_out, trials, seed, sigma, quiet, per_trial, cov_scale, bias_px, focal_excess);
     if (render->parsed()) return run_render(ra);
     if (dplate->parsed()) return run_detect_plate(pattern, image, json_out, scenario);
     if (dcorners->parsed()) return run_detect_corners(scenario, pose, image, json_out, acquire);

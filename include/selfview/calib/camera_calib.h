@@ -53,8 +53,27 @@ struct CameraCalibOptions {
   /// Start values; fx == 0 means: closed form from the homographies.
   CameraModel start;
   double huber_px = 0.0;  ///< > 0: Huber loss with this scale (pixels); 0: plain least squares
+  /// A single view with f free: the observations' systematic error is known
+  /// to scatter f by sqrt(1 + this) times what their white residual noise
+  /// predicts (kDiscFocalExcessVariance for disc plates). The covariance gets
+  /// the extra variance of f and, with it, everything f drags along:
+  /// C += k C[:, f] C[f, :] / C[f, f] (the parameters' response to an error
+  /// along the observations' f-direction is C's f column). 0: white noise only.
+  double focal_excess_variance = 0.0;
   int max_iterations = 200;
 };
+
+/// The single-view focal excess of a disc plate at the default imaging
+/// effects: the detected disc centres carry a smooth, pose-dependent
+/// systematic error (about 0.003 px, pointing outwards on the plate's far
+/// side, a stretch along the tilt) that is invisible in the residuals and
+/// that a single tilted view turns into f: f scatters sqrt(1 + k) times what
+/// the white residual noise predicts, while the truth centres plus white
+/// noise of the same rms give the prediction (ratio 1.0). Measured by
+/// `selfview evaluate config/scenarios/paper.yaml --mode offline --trials 300
+/// --seed 7` ("single_view_focal": variance ratio - 1 of the PCC image's
+/// disc-only fit), a seed the README's figures do not use.
+constexpr double kDiscFocalExcessVariance = 0.64;
 
 struct CameraCalibResult {
   CameraModel camera;

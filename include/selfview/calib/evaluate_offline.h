@@ -18,6 +18,7 @@
 #include <Eigen/Core>
 #include <nlohmann/json.hpp>
 
+#include "selfview/calib/camera_calib.h"
 #include "selfview/calib/hand_eye.h"
 #include "selfview/scenario.h"
 
@@ -27,7 +28,15 @@ struct OfflineEvaluationOptions {
   int trials = 20;
   std::uint64_t seed = 1;
   int plate_views = 6;
-  double corner_sigma_px = kPccCornerSigmaPx;  ///< the corner noise the covariance assumes, per coordinate
+  /// The corner noise the covariance assumes (HandEyeOptions): the detector's
+  /// covariance scaled, plus a bias term; corner_sigma_px > 0 replaces both by one sigma.
+  double corner_cov_scale = kPccCornerCovScale;
+  double corner_bias_px = kPccCornerBiasPx;
+  double corner_sigma_px = 0.0;
+  double focal_excess_variance = kDiscFocalExcessVariance;  ///< HandEyeOptions::focal_excess_variance
+  /// Keep a record of every trial (errors, covariances, the corner and disc
+  /// detections against the truth) for analysing the noise model.
+  bool per_trial = false;
 };
 
 struct OfflineModeStats {
@@ -52,7 +61,20 @@ struct OfflineEvaluation {
   std::string scenario;
   std::vector<OfflineModeStats> rows;
   double corner_err_rms_px = 0.0;  ///< measured corner error per coordinate (all trials)
+  /// The corner noise measured against the truth (several-views mode), in the
+  /// model's terms: the scale of the detector's covariance about each
+  /// corner's own mean error (sqrt of mean (e - m)^T Q^-1 (e - m) / 2), and
+  /// the rms per coordinate of those means over the corners (their spread of
+  /// estimation removed). What kPccCornerCovScale and kPccCornerBiasPx hold.
+  double corner_cov_scale_measured = 0.0, corner_bias_px_measured = 0.0;
+  /// Single-image mode: the PCC image's disc-only camera fit, mean f error^2
+  /// over mean predicted f variance with white noise (1 when white; minus 1:
+  /// what kDiscFocalExcessVariance holds).
+  double single_view_focal_variance_ratio = 0.0;
+  int single_view_focal_trials = 0;
+  double corner_chi2_per_coordinate = 0.0;  ///< mean e^T C^-1 e / 2 with the assumed model (1 when right)
   double camera_rms_px = 0.0;      ///< mean rms of the several-views camera calibration
+  nlohmann::json per_trial = nlohmann::json::array();  ///< with options.per_trial
 };
 
 OfflineEvaluation evaluate_offline(const Scenario& s, const OfflineEvaluationOptions& options = {});

@@ -15,8 +15,10 @@
 //     sy) of eq 7 as parameters - the PCC built into the parameterisation -
 //     (and f, kappa in the single-image mode; the rectangle's half sides when
 //     the gripper points are inferred), each observation weighted by its
-//     noise (discs: estimated from their residuals; corners: the measured
-//     corner noise), giving cam_from_gripper with its covariance.
+//     noise (discs: estimated from their residuals, plus in the single-image
+//     mode their measured systematic error in f, kDiscFocalExcessVariance;
+//     corners: each one's covariance from the extractor, scaled as measured,
+//     kPccCornerCovScale), giving cam_from_gripper with its covariance.
 // The covariance of the sequential solve is propagated to first order from
 // the plate fit's covariance and the corner noise, for comparison.
 #pragma once
@@ -29,6 +31,7 @@
 #include <Eigen/Geometry>
 #include <opencv2/core.hpp>
 
+#include "selfview/calib/camera_calib.h"
 #include "selfview/calib/files.h"
 #include "selfview/camera.h"
 #include "selfview/detect/corners.h"
@@ -45,20 +48,37 @@ class HandEyeError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-/// The fingertip corner error per image coordinate in the PCC image at the
-/// default imaging effects, as `selfview evaluate SCENARIO --mode offline`
-/// measures it (0.044 px over 30 trials, seed 1995; the extractor's 0.05 px
-/// rms distance of `--mode corners`). Remeasure when the extractor changes.
-constexpr double kPccCornerSigmaPx = 0.045;
+/// The fingertip corner noise in the PCC image at the default imaging
+/// effects: each corner's covariance is the extractor's own prediction from
+/// its two edge fits (CornerQuality::covariance_px2) scaled by
+/// kPccCornerCovScale^2. The scale is measured about each corner's own mean
+/// error: every corner also has a steady offset of its own (0.025 px rms per
+/// coordinate over the six, up to 0.06 px for an outer corner: shading and
+/// the third box edge next to it), which is not white noise. Modelled as
+/// independent white noise (kPccCornerBiasPx > 0) it over-predicts the
+/// rotation by 20-25 % (the offsets mostly shift the gripper, they hardly
+/// turn it), so it is left out (0) and its effect shows as the TCP's mean
+/// error in `selfview evaluate --mode offline`. Measured by `selfview
+/// evaluate config/scenarios/paper.yaml --mode offline --trials 300 --seed 7`
+/// ("corner_noise": cov_scale, bias_px), a seed the README's figures do not
+/// use. Remeasure when the extractor changes.
+constexpr double kPccCornerCovScale = 1.19;
+constexpr double kPccCornerBiasPx = 0.0;
 
 struct HandEyeOptions {
   /// Estimate f and kappa from the PCC image itself (principal point and
   /// aspect ratio held at the given camera's), as the paper does.
   bool single_image = false;
-  /// Standard deviation of a fingertip corner per image coordinate (pixels):
-  /// the corner extractor's measured accuracy in the PCC image.
-  /// kPccCornerSigmaPx: measured by `selfview evaluate --mode offline`.
-  double corner_sigma_px = kPccCornerSigmaPx;
+  /// The corner noise model (see kPccCornerCovScale): covariance =
+  /// corner_cov_scale^2 CornerQuality::covariance_px2 + corner_bias_px^2 I.
+  double corner_cov_scale = kPccCornerCovScale;
+  double corner_bias_px = kPccCornerBiasPx;
+  /// > 0: one isotropic standard deviation per coordinate (pixels) for every
+  /// corner instead of the model above.
+  double corner_sigma_px = 0.0;
+  /// Single-image mode with a disc plate: the discs' systematic error in f
+  /// (CameraCalibOptions::focal_excess_variance), in both solves' covariance.
+  double focal_excess_variance = kDiscFocalExcessVariance;
   /// Covariance of the given camera's (fx, fy, cx, cy, kdu), e.g. camera.yaml's
   /// `covariance`: propagated into the result when not in the single-image mode.
   Eigen::Matrix<double, 5, 5> camera_covariance = Eigen::Matrix<double, 5, 5>::Zero();
@@ -94,7 +114,11 @@ struct HandEyeResult {
   double disc_sigma_px = 0.0;    ///< disc noise used for the weights (estimated)
   std::vector<Eigen::Vector2d> disc_residuals_px, corner_residuals_px;  ///< of the joint solve
   std::vector<std::string> corner_names;  ///< of the corners used, in corner_residuals_px order
+  std::vector<Eigen::Matrix2d> corner_covariances_px2;  ///< the noise assumed for them, same order
 };
+
+/// The covariance (pixels^2) a corner is weighted with: the options' model.
+Eigen::Matrix2d corner_covariance(const detect::CornerQuality& q, const HandEyeOptions& options);
 
 /// Runs the whole calibration on one 8-bit grey PCC image. Throws
 /// HandEyeError for an image without the plate or with fewer than
