@@ -301,3 +301,114 @@ TEST(CornerEvaluation, ReportsCornersAndDiscsAgainstTheTruth) {
   EXPECT_EQ(j["corners"].size(), 5u);
   EXPECT_NE(format_table(ev).find("disc centres"), std::string::npos);
 }
+
+namespace {
+/// The true side line of corner model m in ideal pixels (straight there): the
+/// distances (px) of the measured line's ends (its inliers' extent) from it.
+Eigen::Vector2d side_line_error(const CameraModel& cam, const CornerModel& m, const Eigen::Isometry3d& cam_from_gripper,
+                                const SideLine& l) {
+  auto ideal = [&](const Eigen::Vector3d& g) {
+    const Eigen::Vector3d p = cam_from_gripper * g;
+    return Eigen::Vector2d(cam.cx + cam.fx * p.x() / p.z(), cam.cy + cam.fy * p.y() / p.z());
+  };
+  const Eigen::Vector2d a = ideal(m.in_gripper), b = ideal(m.in_gripper + 0.04 * m.side_dir);
+  const Eigen::Vector2d t = (b - a).normalized(), n(-t.y(), t.x());
+  return {n.dot(l.point + l.s_min_px * l.dir - a), n.dot(l.point + l.s_max_px * l.dir - a)};
+}
+}  // namespace
+
+TEST(CornerSides, SideEdgesOfTheInnerFrontCornersAgreeWithTheTruth) {
+  // On-line frames (seeded, half of them disturbed): the inner front corners'
+  // vertical box edge is measured as a line; its ends lie on the true
+  // projected edge within a few hundredths of a pixel, consistently with the
+  // predicted offset std; corners without a side edge in view report none.
+  // In the paper's lighting the left finger's crease is a ~20 grey-level
+  // step; the right one's two faces are lit alike (no step): it must be
+  // refused there, not invented.
+  const SelfViewSimulator sim(paper());
+  std::mt19937_64 rng(41);
+  int lines = 0;
+  double worst = 0.0, z2 = 0.0, len = 0.0;
+  for (int i = 0; i < 8; ++i) {
+    const Shot shot = sim.online_shot(rng(), sim.draw_disturbance(size_t(i % 2), rng));
+    const Frame f = sim.render(shot);
+    const auto models = corner_models(paper(), shot.cam_from_gripper);
+    const auto obs = extract_corners(f.image, paper().camera, models, shot.cam_from_gripper);
+    for (size_t k = 0; k < obs.size(); ++k) {
+      if (!models[k].has_side) {
+        EXPECT_FALSE(obs[k].side.visible) << obs[k].name;
+        continue;
+      }
+      ASSERT_TRUE(obs[k].visible) << obs[k].name << ": " << obs[k].reason;
+      if (obs[k].name == "inner_right_front") {
+        EXPECT_FALSE(obs[k].side.visible) << "a side edge without contrast";
+        EXPECT_FALSE(obs[k].side.reason.empty());
+        continue;
+      }
+      ASSERT_TRUE(obs[k].side.visible) << obs[k].name << ": " << obs[k].side.reason;
+      const SideLine& l = obs[k].side;
+      const Eigen::Vector2d e = side_line_error(paper().camera, models[k], shot.cam_from_gripper, l);
+      worst = std::max({worst, std::abs(e.x()), std::abs(e.y())});
+      Eigen::Matrix2d C;
+      C << l.offset_covariance(l.s_min_px, l.s_min_px), l.offset_covariance(l.s_min_px, l.s_max_px),
+          l.offset_covariance(l.s_max_px, l.s_min_px), l.offset_covariance(l.s_max_px, l.s_max_px);
+      z2 += e.dot(C.inverse() * e) / 2.0;
+      len += l.s_max_px - l.s_min_px;
+      ++lines;
+      std::printf("%s: %d inliers of %d, %.0f px long, rms %.3f px, end errors [% .3f % .3f] px, std [%.3f %.3f]\n",
+                  obs[k].name.c_str(), l.inliers, l.scanned, l.s_max_px - l.s_min_px, l.residual_px, e.x(), e.y(),
+                  std::sqrt(C(0, 0)), std::sqrt(C(1, 1)));
+    }
+  }
+  std::printf("%d side lines, mean length %.0f px, worst end error %.3f px, z^2/dof %.2f\n", lines, len / lines, worst,
+              z2 / lines);
+  ASSERT_EQ(lines, 8);
+  EXPECT_GT(len / lines, 150.0);
+  EXPECT_LT(worst, 0.15);  // 0.099 px measured (8 frames); the ends' std ~0.04 px
+  EXPECT_LT(z2 / lines, 3.0);  // 1.33 measured: the predicted covariance is honest
+  // Off: no side lines.
+  CornerOptions off;
+  off.side_edges = false;
+  const Shot shot = sim.online_shot(7);
+  const Frame f = sim.render(shot);
+  for (const auto& o : extract_corners(f.image, paper().camera, corner_models(paper(), shot.cam_from_gripper),
+                                       shot.cam_from_gripper, off))
+    EXPECT_FALSE(o.side.visible);
+}
+
+TEST(CornerSides, AnOccludedSideEdgeIsNotReportedWrong) {
+  // A dark block standing in front of the left finger's side edge, a thin plate
+  // 28-40 mm above the fingertips: the line is either refused or measured
+  // on its clean part, on the true edge; never pulled onto the block.
+  Scenario s = paper();
+  const SelfViewSimulator clean(s);
+  s.scene.object_size_m << 0.008, 0.001, 0.012;
+  s.scene.object_centre_in_gripper_m << -0.022, -0.0095, -0.034;
+  const SelfViewSimulator sim(s);
+  int refused = 0;
+  for (std::uint64_t seed : {3u, 4u, 5u}) {
+    const Shot shot = sim.online_shot(seed);
+    const Frame f = sim.render(shot);
+    const auto models = corner_models(s, shot.cam_from_gripper);
+    const auto obs = extract_corners(f.image, s.camera, models, shot.cam_from_gripper);
+    ASSERT_EQ(obs[0].name, "inner_left_front");
+    std::printf("corner %s (%s), side: %s\n", obs[0].visible ? "found" : "not found", obs[0].reason.c_str(),
+                obs[0].side.reason.c_str());
+    ASSERT_TRUE(obs[0].visible) << "the plate is above the corner: " << obs[0].reason;
+    if (!obs[0].side.visible) {
+      ++refused;
+      EXPECT_FALSE(obs[0].side.reason.empty());
+      continue;
+    }
+    const Eigen::Vector2d e = side_line_error(s.camera, models[0], shot.cam_from_gripper, obs[0].side);
+    std::printf("occluded side edge measured: %.0f px long, end errors [% .3f % .3f] px\n",
+                obs[0].side.s_max_px - obs[0].side.s_min_px, e.x(), e.y());
+    EXPECT_LT(e.cwiseAbs().maxCoeff(), 0.15);
+  }
+  std::printf("occluded side edge refused in %d of 3 frames\n", refused);
+  // An image without a gripper: no side line either.
+  const cv::Mat flat(576, 768, CV_8U, cv::Scalar(128));
+  const Eigen::Isometry3d nominal = paper().mount.cam_from_gripper();
+  for (const auto& o : extract_corners(flat, paper().camera, corner_models(paper(), nominal), nominal))
+    EXPECT_FALSE(o.side.visible) << o.name;
+}

@@ -47,6 +47,7 @@ std::vector<CornerModel> corner_models(const Scenario& s, const Eigen::Isometry3
     if (seen.size() == 3) {  // prefer the two on the contact plane
       m.has_side = true;
       m.side_dir = seen[2]->dir;
+      m.side_len_m = seen[2]->len;
       seen.erase(seen.begin() + 2);
     }
     m.name = g.name;
@@ -497,6 +498,127 @@ Attempt attempt(const cv::Mat& img, const CameraModel& cam, const Eigen::Vector2
   return at;
 }
 
+/// The side edge of a found corner (distorted pixel `corner`), predicted to
+/// leave it in image direction `side_dir` (distorted px, unit) for
+/// `len_px`: scanned from where the two contact-plane edges `edge_dir` are
+/// out of reach of the scan window and its flanks, up to side_far_px or the
+/// edge's end; coarse pass about the predicted line, RANSAC, then a fine pass
+/// within +-1.5 px of the first line, and a robust line fit in ideal pixels.
+/// Reported visible only with enough inliers, straight, unbroken, reaching
+/// back towards the corner and in the predicted direction.
+SideLine measure_side(const cv::Mat& img, const CameraModel& cam, const Eigen::Vector2d& corner,
+                      const Eigen::Vector2d& side_dir, double len_px, const Eigen::Vector2d edge_dir[2],
+                      const CornerOptions& o) {
+  SideLine out;
+  const Eigen::Vector2d d = side_dir, n(-d.y(), d.x());
+  const double half = o.side_half_px;
+  // Clear of both contact-plane edges: at distance s along the side edge an
+  // edge at angle a to it is s sin(a) away (when it leaves on the same side
+  // of the corner), which must exceed the window and its flanks.
+  double near = std::max(o.near_px, 4.0);
+  for (int k = 0; k < 2; ++k) {
+    const double c = std::clamp(edge_dir[k].dot(d), -1.0, 1.0);
+    if (c <= 0.0) continue;  // leaves backwards: out of the scan lines for s > half
+    const double sn = std::sqrt(1.0 - c * c);
+    near = std::max(near, (half + kFlankInnerPx + kFlankSpanPx + kCentroidHalfPx) / std::max(sn, 0.05));
+  }
+  const double far = std::min(o.side_far_px, len_px - 5.0);
+  if (!(far - near >= 10.0 * o.side_step_px)) {
+    out.reason = "side edge: too short in the image";
+    return out;
+  }
+  auto wide = [&](double, double* lo, double* hi) {
+    *lo = -half;
+    *hi = half;
+  };
+  int scanned = 0;
+  const std::vector<Peak> coarse =
+      scan_edge(img, cam, corner, d, ScanPattern{near, far, 2.0 * o.side_step_px}, o, 1.0, wide, &scanned);
+  std::vector<EdgePoint> pts = straight_edge(coarse, d, 0.6, 10.0 * M_PI / 180.0);
+  double flank_inner = kFlankInnerPx;
+  if (!coarse.empty()) {
+    std::vector<double> widths;
+    for (const Peak& p : coarse) widths.push_back(p.width);
+    std::nth_element(widths.begin(), widths.begin() + long(widths.size() / 2), widths.end());
+    flank_inner = std::max(kFlankInnerPx, kFlankWidths * widths[widths.size() / 2]);
+  }
+  const auto first = fit_line(pts, 2);
+  if (!first) {
+    out.reason = "side edge: not found";
+    return out;
+  }
+  {
+    // Offset across the edge of the first line at the scan line's base point
+    // (its ideal image; ideal and distorted offsets differ by < 2% here).
+    const Eigen::Vector2d nn(-first->dir.y(), first->dir.x());
+    const double sgn = nn.dot(n) >= 0 ? 1.0 : -1.0, cosn = std::max(0.2, std::abs(nn.dot(n)));
+    auto narrow = [&](double s, double* lo, double* hi) {
+      const double off = sgn * nn.dot(first->point - to_ideal(cam, corner + s * d)) / cosn;
+      *lo = std::max(-half, off - 1.5);
+      *hi = std::min(half, off + 1.5);
+    };
+    scanned = 0;
+    const std::vector<Peak> close = scan_edge(img, cam, corner, d, ScanPattern{near, far, o.side_step_px}, o, 0.5,
+                                              narrow, &scanned, flank_inner);
+    pts.clear();
+    for (size_t i = 0; i < close.size();) {
+      size_t j = i, arg = i;
+      for (; j < close.size() && close[j].line == close[i].line; ++j)
+        if (close[j].p.gradient > close[arg].p.gradient) arg = j;
+      pts.push_back(close[arg].p);
+      i = j;
+    }
+  }
+  out.scanned = scanned;
+  int in_image = 0;
+  for (double s = near; s <= far; s += o.side_step_px) {
+    const Eigen::Vector2d b = corner + s * d;
+    in_image += cam.in_image(b + (half + 3.0) * n) && cam.in_image(b - (half + 3.0) * n);
+  }
+  const auto line = fit_line(pts, o.side_min_points);
+  if (!line) {
+    out.reason = "side edge: too few edge points";
+    return out;
+  }
+  out.inliers = line->inliers;
+  out.residual_px = line->residual;
+  if (line->residual > o.side_max_residual_px) {
+    out.reason = "side edge: not straight (residual " + std::to_string(line->residual) + " px)";
+    return out;
+  }
+  if (line->inliers < o.side_min_coverage * in_image) {
+    out.reason = "side edge: broken (" + std::to_string(line->inliers) + " of " + std::to_string(in_image) +
+                 " scan lines)";
+    return out;
+  }
+  if (line->nearest_s > near + o.support_px) {
+    out.reason = "side edge: does not reach the corner";
+    return out;
+  }
+  if (std::abs(line->dir.dot(d)) < std::cos(o.max_turn_deg * M_PI / 180.0)) {
+    out.reason = "side edge: not in the predicted direction";
+    return out;
+  }
+  out.point = line->point;
+  out.dir = line->dir.dot(d) >= 0.0 ? line->dir : Eigen::Vector2d(-line->dir);
+  const double nl = line->inliers;
+  const double sigma2 = line->residual * line->residual * nl / std::max(1.0, nl - 2.0);
+  out.offset_var_px2 = sigma2 / nl;
+  out.slope_var = sigma2 / std::max(line->spread2, 1e-9);
+  out.s_min_px = std::numeric_limits<double>::infinity();
+  out.s_max_px = -std::numeric_limits<double>::infinity();
+  const Eigen::Vector2d nrm(-out.dir.y(), out.dir.x());
+  for (const EdgePoint& p : pts) {
+    if (std::abs(nrm.dot(p.q - out.point)) > std::max(kMinInlierPx, 3.0 * line->residual)) continue;
+    const double s = out.dir.dot(p.q - out.point);
+    out.s_min_px = std::min(out.s_min_px, s);
+    out.s_max_px = std::max(out.s_max_px, s);
+  }
+  out.visible = out.s_max_px > out.s_min_px;
+  if (!out.visible) out.reason = "side edge: no extent";
+  return out;
+}
+
 void check_image(const cv::Mat& gray) {
   if (gray.empty()) throw std::invalid_argument("corners: empty image");
   if (gray.type() != CV_8UC1) throw std::invalid_argument("corners: expected an 8-bit grey image");
@@ -504,7 +626,8 @@ void check_image(const cv::Mat& gray) {
 
 /// Predicted image directions and lengths of a model's edges.
 bool predict(const CameraModel& cam, const CornerModel& m, const Eigen::Isometry3d& T, Eigen::Vector2d* c,
-             Eigen::Vector2d dir[2], double len_px[2], std::optional<Eigen::Vector2d>* side) {
+             Eigen::Vector2d dir[2], double len_px[2], std::optional<Eigen::Vector2d>* side,
+             double* side_len_px = nullptr) {
   const auto p = project(cam, T * m.in_gripper);
   if (!p) return false;
   *c = *p;
@@ -512,6 +635,11 @@ bool predict(const CameraModel& cam, const CornerModel& m, const Eigen::Isometry
   if (m.has_side) {
     const auto q = project(cam, T * (m.in_gripper + 0.003 * m.side_dir));
     if (q && (*q - *p).norm() > 1e-6) *side = (*q - *p).normalized();
+    if (side_len_px) {
+      // Image length of the whole edge (its far end may be behind the camera: then long).
+      const auto e = project(cam, T * (m.in_gripper + m.side_len_m * m.side_dir));
+      *side_len_px = e ? (*e - *p).norm() : std::numeric_limits<double>::infinity();
+    }
   }
   for (int k = 0; k < 2; ++k) {
     if (!(m.edge_len_m[k] > 0.0)) return false;
@@ -545,10 +673,11 @@ CornerObservation observe(const cv::Mat& img, const CameraModel& cam, const Corn
                           const Eigen::Isometry3d& T, const CornerOptions& o) {
   CornerObservation obs;
   obs.name = m.name;
+  obs.side.reason = "the corner is not found";
   Eigen::Vector2d c, dir[2];
-  double len[2];
+  double len[2], side_len = 0.0;
   std::optional<Eigen::Vector2d> side;
-  if (!predict(cam, m, T, &c, dir, len, &side)) {
+  if (!predict(cam, m, T, &c, dir, len, &side, &side_len)) {
     obs.reason = "not observable from the predicted pose (edges hidden or behind the camera)";
     return obs;
   }
@@ -569,6 +698,13 @@ CornerObservation observe(const cv::Mat& img, const CameraModel& cam, const Corn
   obs.visible = true;
   obs.px = best.px;
   obs.quality.offset_px = (best.px - c).norm();
+  if (o.side_edges && side) {
+    // The side edge leaves the found corner: its predicted direction there,
+    // corrected by the corner's offset from the prediction (a first-order shift).
+    obs.side = measure_side(img, cam, best.px, *side, side_len, dir, o);
+  } else {
+    obs.side.reason = m.has_side ? "side edges off" : "no side edge in view";
+  }
   return obs;
 }
 

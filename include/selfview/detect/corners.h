@@ -37,6 +37,7 @@ struct CornerModel {
   /// contact plane): not fitted, but kept out of the two edges' scans.
   bool has_side = false;
   Eigen::Vector3d side_dir = Eigen::Vector3d::UnitZ();
+  double side_len_m = 0.0;
 };
 
 /// The corner models of a scenario's gripper points (which must be fingertip
@@ -78,6 +79,22 @@ struct CornerOptions {
   /// update from the prediction) and reject those it does not explain within
   /// this many pixels (an occluder's own corner that looks like a fingertip's). 0: off.
   double max_pose_residual_px = 0.6;
+
+  // --- the side edge (non-coplanar evidence, issue #7) ---------------------
+  /// Measure the third box edge of a corner whose model has_side (it leaves
+  /// the contact plane towards the camera) as a line in ideal pixels: the
+  /// corner itself is unchanged, the line goes into CornerObservation::side
+  /// for the pose solve (differential.h refine_motion_with_lines).
+  bool side_edges = true;
+  double side_far_px = 280.0;      ///< last scan line along the side edge
+  /// Between its scan lines: the crease between two lit faces of one finger
+  /// has a weak step (~10 grey levels/px against ~50 at the contact-plane
+  /// edges), so its points scatter by ~0.2 px; dense lines make up for it.
+  double side_step_px = 1.0;
+  double side_max_residual_px = 0.4;  ///< rms of its inliers about the line
+  double side_min_coverage = 0.4;     ///< inliers / scan lines inside the image
+  double side_half_px = 4.0;       ///< first pass: scan half-width about the predicted line
+  int side_min_points = 20;        ///< inliers
 };
 
 struct CornerQuality {
@@ -98,12 +115,32 @@ struct CornerQuality {
   double std_px = 0.0;
 };
 
+/// A measured side edge: a straight line in ideal (undistorted) pixels. Its
+/// offset along the normal n = (-dir.y, dir.x) at a point s along the line
+/// from `point` has the error e0 + s e1 with independent e0 (variance
+/// offset_var_px2) and e1 (slope_var), from the fit's scatter.
+struct SideLine {
+  bool visible = false;
+  std::string reason;                               ///< why not visible
+  Eigen::Vector2d point = Eigen::Vector2d::Zero();  ///< centroid of the inliers, ideal px
+  Eigen::Vector2d dir = Eigen::Vector2d::UnitY();   ///< unit, pointing away from the corner
+  double offset_var_px2 = 0.0;
+  double slope_var = 0.0;
+  double s_min_px = 0.0, s_max_px = 0.0;            ///< the inliers' extent along dir from point
+  double residual_px = 0.0;
+  int inliers = 0;
+  int scanned = 0;
+  /// Variance of the offset at s (px^2) and the covariance of the offsets at s and t.
+  double offset_covariance(double s, double t) const { return offset_var_px2 + s * t * slope_var; }
+};
+
 struct CornerObservation {
   std::string name;
   Eigen::Vector2d px = Eigen::Vector2d::Zero();  ///< distorted pixel, when visible
   bool visible = false;
   std::string reason;  ///< why not visible
   CornerQuality quality;
+  SideLine side;       ///< the side edge, when the model has one and options.side_edges
 };
 
 /// Extracts every modelled corner near its prediction from cam_from_gripper.
