@@ -311,7 +311,7 @@ Eigen::Vector2d side_line_error(const CameraModel& cam, const CornerModel& m, co
     const Eigen::Vector3d p = cam_from_gripper * g;
     return Eigen::Vector2d(cam.cx + cam.fx * p.x() / p.z(), cam.cy + cam.fy * p.y() / p.z());
   };
-  const Eigen::Vector2d a = ideal(m.in_gripper), b = ideal(m.in_gripper + 0.04 * m.side_dir);
+  const Eigen::Vector2d a = ideal(m.in_gripper), b = ideal(m.in_gripper + 0.04 * l.dir_in_gripper);
   const Eigen::Vector2d t = (b - a).normalized(), n(-t.y(), t.x());
   return {n.dot(l.point + l.s_min_px * l.dir - a), n.dot(l.point + l.s_max_px * l.dir - a)};
 }
@@ -324,10 +324,11 @@ TEST(CornerSides, SideEdgesOfTheInnerFrontCornersAgreeWithTheTruth) {
   // predicted offset std; corners without a side edge in view report none.
   // In the paper's lighting the left finger's crease is a ~20 grey-level
   // step; the right one's two faces are lit alike (no step): it must be
-  // refused there, not invented.
+  // refused there, not invented. The corners whose own edge is vertical
+  // (back, outer) give its part beyond the corner fit's far_px.
   const SelfViewSimulator sim(paper());
   std::mt19937_64 rng(41);
-  int lines = 0;
+  int lines = 0, refused_outer = 0;
   double worst = 0.0, z2 = 0.0, len = 0.0;
   for (int i = 0; i < 8; ++i) {
     const Shot shot = sim.online_shot(rng(), sim.draw_disturbance(size_t(i % 2), rng));
@@ -335,7 +336,9 @@ TEST(CornerSides, SideEdgesOfTheInnerFrontCornersAgreeWithTheTruth) {
     const auto models = corner_models(paper(), shot.cam_from_gripper);
     const auto obs = extract_corners(f.image, paper().camera, models, shot.cam_from_gripper);
     for (size_t k = 0; k < obs.size(); ++k) {
-      if (!models[k].has_side) {
+      const bool vertical = models[k].has_side || std::abs(models[k].edge_dir[0].z()) > 0.5 ||
+                            std::abs(models[k].edge_dir[1].z()) > 0.5;
+      if (!vertical) {
         EXPECT_FALSE(obs[k].side.visible) << obs[k].name;
         continue;
       }
@@ -345,8 +348,15 @@ TEST(CornerSides, SideEdgesOfTheInnerFrontCornersAgreeWithTheTruth) {
         EXPECT_FALSE(obs[k].side.reason.empty());
         continue;
       }
+      if (obs[k].name.rfind("outer", 0) == 0 && !obs[k].side.visible) {
+        // The outer corners' vertical silhouette edges: measured or refused, never wrong.
+        EXPECT_FALSE(obs[k].side.reason.empty());
+        ++refused_outer;
+        continue;
+      }
       ASSERT_TRUE(obs[k].side.visible) << obs[k].name << ": " << obs[k].side.reason;
       const SideLine& l = obs[k].side;
+      EXPECT_EQ(l.dir_in_gripper.z(), -1.0);
       const Eigen::Vector2d e = side_line_error(paper().camera, models[k], shot.cam_from_gripper, l);
       worst = std::max({worst, std::abs(e.x()), std::abs(e.y())});
       Eigen::Matrix2d C;
@@ -360,10 +370,11 @@ TEST(CornerSides, SideEdgesOfTheInnerFrontCornersAgreeWithTheTruth) {
                   std::sqrt(C(0, 0)), std::sqrt(C(1, 1)));
     }
   }
-  std::printf("%d side lines, mean length %.0f px, worst end error %.3f px, z^2/dof %.2f\n", lines, len / lines, worst,
-              z2 / lines);
-  ASSERT_EQ(lines, 8);
-  EXPECT_GT(len / lines, 150.0);
+  std::printf("%d side lines, mean length %.0f px, worst end error %.3f px, z^2/dof %.2f; outer refused %d\n", lines,
+              len / lines, worst, z2 / lines, refused_outer);
+  ASSERT_EQ(lines + refused_outer, 40);  // inner_left_front, the two back and the two outer corners, 8 frames
+  EXPECT_GE(lines, 24);
+  EXPECT_GT(len / lines, 100.0);
   EXPECT_LT(worst, 0.15);  // 0.099 px measured (8 frames); the ends' std ~0.04 px
   EXPECT_LT(z2 / lines, 3.0);  // 1.33 measured: the predicted covariance is honest
   // Off: no side lines.

@@ -208,3 +208,117 @@ TEST(Iterated, ScatterMatchesTheCramerRaoBound) {
   EXPECT_GT(crlb3->trace(), crlb->trace());
   EXPECT_FALSE(crlb_tcp_covariance(paper_camera(), truth, {g[0], g[1]}, sigma));
 }
+
+namespace {
+/// A vertical finger edge (default: the left inner front corner's, up the
+/// finger: -z in the gripper frame) in the base camera frame, and its image
+/// under `motion` (ideal px) from t0 to t1 up, perturbed by the fit errors e0, e1 of
+/// the given variances (as detect::SideLine reports them).
+LineCorrespondence side_line(const Eigen::Isometry3d& motion, double offset_var, double slope_var,
+                             std::mt19937_64* rng, size_t corner = 0, double t0 = 0.005, double t1 = 0.048) {
+  const CameraModel cam = paper_camera();
+  const Eigen::Isometry3d T = paper_cam_from_gripper();
+  LineCorrespondence l;
+  l.point_in_cam = T * paper_gripper_points()[corner];
+  l.dir_in_cam = T.linear() * Eigen::Vector3d(0, 0, -1);
+  const auto a = project_ideal(cam, motion * (l.point_in_cam + t0 * l.dir_in_cam));
+  const auto b = project_ideal(cam, motion * (l.point_in_cam + t1 * l.dir_in_cam));
+  EXPECT_TRUE(a && b);
+  const double half = 0.5 * (*b - *a).norm();
+  Eigen::Vector2d dir = (*b - *a).normalized();
+  Eigen::Vector2d mid = 0.5 * (*a + *b);
+  if (rng) {
+    std::normal_distribution<double> nd(0.0, 1.0);
+    const double e0 = std::sqrt(offset_var) * nd(*rng), e1 = std::sqrt(slope_var) * nd(*rng);
+    mid += e0 * Eigen::Vector2d(-dir.y(), dir.x());
+    dir = Eigen::Rotation2Dd(e1).toRotationMatrix() * dir;
+  }
+  l.image.point = mid;
+  l.image.dir = dir;
+  l.image.offset_var_px2 = offset_var;
+  l.image.slope_var = slope_var;
+  l.image.s_min_px = -half;
+  l.image.s_max_px = half;
+  return l;
+}
+}  // namespace
+
+TEST(Lines, ResidualJacobianMatchesNumeric) {
+  std::mt19937_64 rng(61);
+  const CameraModel cam = paper_camera();
+  const Eigen::Isometry3d motion = random_motion(rng, 0.02, 0.002);
+  const LineCorrespondence l = side_line(motion, 4e-4, 7e-8, &rng);
+  Eigen::Vector3d anchors[2];
+  ASSERT_TRUE(line_anchor_points(cam, motion, l, anchors));
+  // The anchors are on the 3D line and project onto the ends of the image line (before noise: within its error).
+  for (int k = 0; k < 2; ++k)
+    EXPECT_LT(((anchors[k] - l.point_in_cam).cross(l.dir_in_cam)).norm(), 1e-12);
+  const Eigen::Isometry3d at = random_motion(rng, 0.01, 0.001) * motion;
+  Eigen::Vector2d r;
+  Matrix26d J;
+  ASSERT_TRUE(line_residuals(cam, at, l.image, anchors, &r, &J));
+  const auto f = [&](const Eigen::VectorXd& xi) -> Eigen::VectorXd {
+    Eigen::Vector2d out;
+    EXPECT_TRUE(line_residuals(cam, motion_exp(xi) * at, l.image, anchors, &out));
+    return out;
+  };
+  EXPECT_LT(rel_error(J, numeric_jacobian(f, Vector6d::Zero(), 1e-7)), 1e-6);
+  // At the true motion without noise the residuals vanish.
+  const LineCorrespondence exact = side_line(motion, 4e-4, 7e-8, nullptr);
+  ASSERT_TRUE(line_anchor_points(cam, motion, exact, anchors));
+  ASSERT_TRUE(line_residuals(cam, motion, exact.image, anchors, &r));
+  EXPECT_LT(r.cwiseAbs().maxCoeff(), 1e-9);
+}
+
+TEST(Lines, SideLinesReduceTheWeakRotationScatter) {
+  // The six coplanar fingertip corners (0.05 px noise) alone, and with the
+  // vertical finger edges the detector measures in the paper's view, at its
+  // measured accuracy (CornerSides tests): the left inner front one from 5 to
+  // 48 mm up (offset std 0.02 px at its centre, ends ~0.04 px), the two inner
+  // back ones from 24 to 43 mm (ends ~0.015 px). The scatter of the camera
+  // rotation about x and y (the weak turn about the fingertips) shrinks, and
+  // the reported covariance matches the scatter. One line alone pins only
+  // the turn across it (about camera y): the vanishing point needs two.
+  std::mt19937_64 rng(62);
+  const double sigma = 0.05, offset_var = 0.02 * 0.02, slope_var = std::pow(0.035 / 135.0, 2);
+  const Eigen::Isometry3d m = random_motion(rng, 0.005, 0.0005);
+  const int trials = 1500;
+  Eigen::Vector3d sq_pts = Eigen::Vector3d::Zero(), sq_lines = Eigen::Vector3d::Zero(), pred = Eigen::Vector3d::Zero();
+  for (int t = 0; t < trials; ++t) {
+    const MotionProblem p = make_problem(m, 6, sigma, rng);
+    const std::vector<LineCorrespondence> lines = {
+        side_line(m, offset_var, slope_var, &rng),
+        side_line(m, 1e-4, std::pow(0.015 / 54.0, 2), &rng, 2, 0.024, 0.043),
+        side_line(m, 1e-4, std::pow(0.015 / 54.0, 2), &rng, 3, 0.024, 0.043)};
+    LineMotionOptions o;
+    o.iteration.sigma_px = sigma;
+    o.line_floor_px = 0.0;
+    const MotionEstimate a = refine_motion(p.cam, p.in_cam, p.observed, o.iteration);
+    const MotionEstimate b = refine_motion_with_lines(p.cam, p.in_cam, p.observed, lines, o);
+    ASSERT_TRUE(a.ok() && b.ok());
+    sq_pts += motion_log(a.cam_new_from_cam * m.inverse()).head<3>().cwiseAbs2();
+    sq_lines += motion_log(b.cam_new_from_cam * m.inverse()).head<3>().cwiseAbs2();
+    pred += b.covariance.diagonal().head<3>();
+  }
+  const Eigen::Vector3d sd_pts = (sq_pts / trials).cwiseSqrt() * 180.0 / M_PI,
+                        sd_lines = (sq_lines / trials).cwiseSqrt() * 180.0 / M_PI,
+                        sd_pred = (pred / trials).cwiseSqrt() * 180.0 / M_PI;
+  std::printf("rotation std (deg) points only [%.4f %.4f %.4f], with the side lines [%.4f %.4f %.4f], predicted [%.4f %.4f %.4f]\n",
+              sd_pts.x(), sd_pts.y(), sd_pts.z(), sd_lines.x(), sd_lines.y(), sd_lines.z(), sd_pred.x(), sd_pred.y(),
+              sd_pred.z());
+  for (int a = 0; a < 3; ++a) {
+    EXPECT_LE(sd_lines(a), sd_pts(a) * 1.02) << "axis " << a;
+    EXPECT_NEAR(sd_pred(a) / sd_lines(a), 1.0, 0.1) << "axis " << a;
+  }
+  EXPECT_LT(sd_lines.head<2>().maxCoeff(), 0.3 * sd_pts.head<2>().maxCoeff());  // 0.0068 vs 0.035 deg measured
+  // No lines: the same as refine_motion.
+  const MotionProblem p = make_problem(m, 6, sigma, rng);
+  LineMotionOptions o;
+  o.iteration.sigma_px = sigma;
+  const MotionEstimate a = refine_motion(p.cam, p.in_cam, p.observed, o.iteration);
+  const MotionEstimate b = refine_motion_with_lines(p.cam, p.in_cam, p.observed, {}, o);
+  EXPECT_LT(motion_log(a.cam_new_from_cam * b.cam_new_from_cam.inverse()).norm(), 1e-12);
+  EXPECT_LT((a.covariance - b.covariance).norm(), 1e-9 * a.covariance.norm());
+  o.iteration.sigma_px = 0.0;
+  EXPECT_THROW(refine_motion_with_lines(p.cam, p.in_cam, p.observed, {}, o), std::invalid_argument);
+}

@@ -341,6 +341,219 @@ inline MotionEstimate refine_motion(const CameraModel& cam,
   return est;
 }
 
+// --- Lines: non-coplanar evidence beyond the paper -------------------------
+//
+// The fingertip corners are coplanar and span little of the view, so the
+// camera's turn about them (a rotation about camera x / y with a compensating
+// translation) is weakly observed by points alone. A box edge leaving the
+// contact plane towards the camera (detect::SideLine) is a 3D line whose
+// image line pins that turn: a point 40 mm up it moves ~0.1 px for 0.01 deg.
+// refine_motion_with_lines extends the Gauss-Newton of refine_motion (whose
+// start is eq 17's solution) by the signed distances of two 3D points on each
+// such line from its measured image line.
+
+/// A measured image line in ideal (undistorted) pixels: its offset error
+/// along the normal n = (-dir.y, dir.x) at s along it from `point` is e0 + s e1
+/// with independent e0, e1 of variances offset_var_px2, slope_var;
+/// [s_min_px, s_max_px] is where it was seen.
+struct ImageLine {
+  Eigen::Vector2d point = Eigen::Vector2d::Zero();
+  Eigen::Vector2d dir = Eigen::Vector2d::UnitY();
+  double offset_var_px2 = 0.0;
+  double slope_var = 0.0;
+  double s_min_px = 0.0, s_max_px = 0.0;
+};
+
+/// A 3D line (a point and a unit direction in the same frame as the
+/// points_in_cam of the motion solve, i.e. the base camera) and its image.
+struct LineCorrespondence {
+  Eigen::Vector3d point_in_cam = Eigen::Vector3d::Zero();
+  Eigen::Vector3d dir_in_cam = Eigen::Vector3d::UnitZ();
+  ImageLine image;
+};
+
+/// Ideal pixel of a camera point (pinhole, no distortion) and d/dp (2x3);
+/// nullopt behind the camera.
+inline std::optional<Eigen::Vector2d> project_ideal(const CameraModel& cam, const Eigen::Vector3d& p,
+                                                    Matrix23d* d_point = nullptr) {
+  if (!(p.z() > 0.0)) return std::nullopt;
+  const double iz = 1.0 / p.z();
+  if (d_point) *d_point << cam.fx * iz, 0.0, -cam.fx * p.x() * iz * iz, 0.0, cam.fy * iz, -cam.fy * p.y() * iz * iz;
+  return Eigen::Vector2d(cam.cx + cam.fx * p.x() * iz, cam.cy + cam.fy * p.y() * iz);
+}
+
+/// The two 3D points of a line used in the solve: where the rays through the
+/// image line's ends (point + s_min dir, point + s_max dir) pass closest to the
+/// 3D line moved by `cam_new_from_cam` (the start of the solve), as points of
+/// the unmoved line. False when a ray is parallel to the line or a point is
+/// behind the camera.
+inline bool line_anchor_points(const CameraModel& cam, const Eigen::Isometry3d& cam_new_from_cam,
+                               const LineCorrespondence& l, Eigen::Vector3d anchors[2]) {
+  const Eigen::Vector3d a = cam_new_from_cam * l.point_in_cam, d = cam_new_from_cam.linear() * l.dir_in_cam;
+  const double s[2] = {l.image.s_min_px, l.image.s_max_px};
+  for (int k = 0; k < 2; ++k) {
+    const Eigen::Vector2d q = l.image.point + s[k] * l.image.dir;
+    const Eigen::Vector3d r((q.x() - cam.cx) / cam.fx, (q.y() - cam.cy) / cam.fy, 1.0);
+    // Closest points of a + t d and u r: [d.d  -d.r; d.r  -r.r] [t; u] = [-d.a; -r.a].
+    Eigen::Matrix2d A;
+    A << d.dot(d), -d.dot(r), d.dot(r), -r.dot(r);
+    if (!(std::abs(A.determinant()) > 1e-12 * d.squaredNorm() * r.squaredNorm())) return false;
+    const Eigen::Vector2d tu = A.inverse() * Eigen::Vector2d(-d.dot(a), -r.dot(a));
+    anchors[k] = l.point_in_cam + tu(0) * l.dir_in_cam;
+    if (!((cam_new_from_cam * anchors[k]).z() > 0.0)) return false;
+  }
+  return true;
+}
+
+/// The line's two residuals (ideal px): the signed distances of the
+/// projections of cam_new_from_cam * anchors[k] from the image line, and their
+/// Jacobian (2x6) with respect to a left perturbation p -> Exp(delta) p + d of
+/// the motion (the order of xi, as motion_jacobian). False behind the camera.
+inline bool line_residuals(const CameraModel& cam, const Eigen::Isometry3d& cam_new_from_cam, const ImageLine& l,
+                           const Eigen::Vector3d anchors[2], Eigen::Vector2d* r, Matrix26d* J = nullptr) {
+  const Eigen::Vector2d n(-l.dir.y(), l.dir.x());
+  Matrix23d dp;
+  for (int k = 0; k < 2; ++k) {
+    const Eigen::Vector3d q = cam_new_from_cam * anchors[k];
+    const auto px = project_ideal(cam, q, &dp);
+    if (!px) return false;
+    (*r)(k) = n.dot(*px - l.point);
+    if (J) {
+      const Eigen::RowVector3d ndp = n.transpose() * dp;
+      J->block<1, 3>(k, 0) = -ndp * hat(q);
+      J->block<1, 3>(k, 3) = ndp;
+    }
+  }
+  return true;
+}
+
+/// Covariance (px^2) of the two residuals of a line: offsets at s_min, s_max,
+/// plus floor_px^2 on each (the fit's scatter omits biases).
+inline Eigen::Matrix2d line_residual_covariance(const ImageLine& l, double floor_px) {
+  const double s0 = l.s_min_px, s1 = l.s_max_px, f2 = floor_px * floor_px;
+  Eigen::Matrix2d C;
+  C << l.offset_var_px2 + s0 * s0 * l.slope_var + f2, l.offset_var_px2 + s0 * s1 * l.slope_var,
+      l.offset_var_px2 + s0 * s1 * l.slope_var, l.offset_var_px2 + s1 * s1 * l.slope_var + f2;
+  return C;
+}
+
+struct LineMotionOptions {
+  /// Gauss-Newton settings; sigma_px (> 0) weighs the points, which are
+  /// distorted pixels with i.i.d. noise of that std.
+  IterationOptions iteration;
+  /// Added in quadrature to each line residual's std (px).
+  double line_floor_px = 0.01;
+};
+
+/// refine_motion (Gauss-Newton on SE(3), eq 17's start unless `initial`)
+/// over the points' reprojection errors and the lines' residuals, each
+/// weighted by its inverse covariance. With no lines it is refine_motion with
+/// a known sigma. residual_rms_px is the points' reprojection rms (as
+/// refine_motion's); the covariance is the inverse of the weighted normal
+/// matrix. Throws std::invalid_argument for sigma_px <= 0 or a size mismatch.
+inline MotionEstimate refine_motion_with_lines(const CameraModel& cam,
+                                               const std::vector<Eigen::Vector3d>& points_in_cam,
+                                               const std::vector<Eigen::Vector2d>& observed_px,
+                                               const std::vector<LineCorrespondence>& lines,
+                                               const LineMotionOptions& options = {},
+                                               const std::optional<Eigen::Isometry3d>& initial = std::nullopt) {
+  detail::check_sizes(points_in_cam.size(), observed_px.size(), "refine motion with lines");
+  const IterationOptions& io = options.iteration;
+  if (!(io.sigma_px > 0.0)) throw std::invalid_argument("refine motion with lines: sigma_px must be > 0");
+  MotionEstimate est;
+  Eigen::Isometry3d M;
+  if (initial) {
+    M = *initial;
+    if (points_in_cam.size() < 3) est.status = MotionStatus::kTooFewPoints;
+    else if (detail::collinear(points_in_cam, io.linear.min_collinearity)) est.status = MotionStatus::kCollinear;
+    if (!est.ok()) return est;
+  } else {
+    const MotionEstimate lin = solve_differential_motion(cam, points_in_cam, observed_px, io.linear);
+    if (!lin.ok()) return lin;
+    M = lin.cam_new_from_cam;
+  }
+  // Each line: its anchors at the start and the whitening of its residuals.
+  struct Prepared {
+    ImageLine image;
+    Eigen::Vector3d anchors[2];
+    Eigen::Matrix2d W;  // C^-1/2 (lower Cholesky factor of C, inverted)
+  };
+  std::vector<Prepared> prep;
+  prep.reserve(lines.size());
+  for (const LineCorrespondence& l : lines) {
+    Prepared p;
+    p.image = l.image;
+    if (!line_anchor_points(cam, M, l, p.anchors)) continue;  // a degenerate line adds nothing
+    Eigen::LLT<Eigen::Matrix2d> llt(line_residual_covariance(l.image, options.line_floor_px));
+    if (llt.info() != Eigen::Success) continue;
+    p.W = llt.matrixL().solve(Eigen::Matrix2d::Identity());
+    prep.push_back(p);
+  }
+  const double w_pt = 1.0 / (io.sigma_px * io.sigma_px);
+  const size_t n = points_in_cam.size();
+  Matrix6d N;
+  Vector6d g;
+  double ss = 0.0;
+  const auto linearise = [&](const Eigen::Isometry3d& at) {
+    N.setZero();
+    g.setZero();
+    ss = 0.0;
+    Matrix23d dp;
+    Matrix26d Ji;
+    for (size_t i = 0; i < n; ++i) {
+      const Eigen::Vector3d q = at * points_in_cam[i];
+      const auto px = project(cam, q, &dp);
+      if (!px) return false;
+      Ji.leftCols<3>() = -dp * hat(q);
+      Ji.rightCols<3>() = dp;
+      const Eigen::Vector2d r = observed_px[i] - *px;
+      N.noalias() += w_pt * (Ji.transpose() * Ji);
+      g.noalias() += w_pt * (Ji.transpose() * r);
+      ss += r.squaredNorm();
+    }
+    for (size_t k = 0; k < prep.size(); ++k) {
+      Eigen::Vector2d r;
+      if (!line_residuals(cam, at, prep[k].image, prep[k].anchors, &r, &Ji)) return false;
+      const Matrix26d Jw = prep[k].W * Ji;
+      const Eigen::Vector2d rw = prep[k].W * (-r);  // observed (0) minus predicted distance
+      N.noalias() += Jw.transpose() * Jw;
+      g.noalias() += Jw.transpose() * rw;
+    }
+    return true;
+  };
+
+  Matrix6d Ninv = Matrix6d::Zero();
+  double last_step = std::numeric_limits<double>::infinity();
+  for (int it = 0; it < io.max_iterations; ++it) {
+    if (!linearise(M)) {
+      est.status = MotionStatus::kProjectionFailed;
+      return est;
+    }
+    Vector6d step;
+    est.rcond = detail::solve_equilibrated(N, g, &step, &Ninv);
+    if (!(est.rcond >= io.linear.min_rcond) || !step.allFinite()) {
+      est.status = MotionStatus::kIllConditioned;
+      return est;
+    }
+    M = motion_exp(step) * M;
+    est.iterations = it + 1;
+    last_step = step.cwiseAbs().maxCoeff();
+    if (last_step < io.step_tolerance) break;
+  }
+  if (!linearise(M)) {
+    est.status = MotionStatus::kProjectionFailed;
+    return est;
+  }
+  est.residual_rms_px = std::sqrt(ss / double(n));
+  Vector6d unused;
+  est.rcond = detail::solve_equilibrated(N, Vector6d::Zero(), &unused, &Ninv);
+  est.covariance = Ninv;
+  est.cam_new_from_cam = M;
+  est.xi = motion_log(M);
+  if (!(last_step < std::max(io.step_tolerance, 1e-9))) est.status = MotionStatus::kNotConverged;
+  return est;
+}
+
 /// Covariance of a point q' = Exp(delta) q + d moved by a motion whose
 /// left-perturbation covariance is cov_xi: G cov G^T with G = [-hat(q') | I].
 inline Eigen::Matrix3d point_covariance(const Matrix6d& cov_xi, const Eigen::Vector3d& q_new) {

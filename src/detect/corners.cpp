@@ -508,17 +508,17 @@ Attempt attempt(const cv::Mat& img, const CameraModel& cam, const Eigen::Vector2
 /// back towards the corner and in the predicted direction.
 SideLine measure_side(const cv::Mat& img, const CameraModel& cam, const Eigen::Vector2d& corner,
                       const Eigen::Vector2d& side_dir, double len_px, const Eigen::Vector2d edge_dir[2],
-                      const CornerOptions& o) {
+                      double start_px, const CornerOptions& o) {
   SideLine out;
   const Eigen::Vector2d d = side_dir, n(-d.y(), d.x());
   const double half = o.side_half_px;
   // Clear of both contact-plane edges: at distance s along the side edge an
   // edge at angle a to it is s sin(a) away (when it leaves on the same side
   // of the corner), which must exceed the window and its flanks.
-  double near = std::max(o.near_px, 4.0);
+  double near = std::max({o.near_px, 4.0, start_px});
   for (int k = 0; k < 2; ++k) {
     const double c = std::clamp(edge_dir[k].dot(d), -1.0, 1.0);
-    if (c <= 0.0) continue;  // leaves backwards: out of the scan lines for s > half
+    if (c <= 0.0 || c > 0.999) continue;  // (the side edge itself: a corner's own vertical edge)  // leaves backwards: out of the scan lines for s > half
     const double sn = std::sqrt(1.0 - c * c);
     near = std::max(near, (half + kFlankInnerPx + kFlankSpanPx + kCentroidHalfPx) / std::max(sn, 0.05));
   }
@@ -698,12 +698,23 @@ CornerObservation observe(const cv::Mat& img, const CameraModel& cam, const Corn
   obs.visible = true;
   obs.px = best.px;
   obs.quality.offset_px = (best.px - c).norm();
-  if (o.side_edges && side) {
-    // The side edge leaves the found corner: its predicted direction there,
-    // corrected by the corner's offset from the prediction (a first-order shift).
-    obs.side = measure_side(img, cam, best.px, *side, side_len, dir, o);
+  // The box edge that leaves the contact plane: the third edge (has_side),
+  // measured from near the corner; or one of the corner's own two edges
+  // (outer and back corners), measured beyond the part the corner used
+  // (far_px), so that the line and the corner rest on different pixels.
+  int own = -1;
+  for (int k = 0; k < 2; ++k)
+    if (std::abs(m.edge_dir[k].z()) > 0.5) own = k;
+  if (!o.side_edges) {
+    obs.side.reason = "side edges off";
+  } else if (m.has_side && side) {
+    obs.side = measure_side(img, cam, best.px, *side, side_len, dir, 0.0, o);
+    obs.side.dir_in_gripper = m.side_dir;
+  } else if (own >= 0) {
+    obs.side = measure_side(img, cam, best.px, dir[own], len[own], dir, o.far_px + o.step_px, o);
+    obs.side.dir_in_gripper = m.edge_dir[own];
   } else {
-    obs.side.reason = m.has_side ? "side edges off" : "no side edge in view";
+    obs.side.reason = "no side edge in view";
   }
   return obs;
 }

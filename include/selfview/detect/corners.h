@@ -81,9 +81,10 @@ struct CornerOptions {
   double max_pose_residual_px = 0.6;
 
   // --- the side edge (non-coplanar evidence, issue #7) ---------------------
-  /// Measure the third box edge of a corner whose model has_side (it leaves
-  /// the contact plane towards the camera) as a line in ideal pixels: the
-  /// corner itself is unchanged, the line goes into CornerObservation::side
+  /// Measure the box edge that leaves the contact plane towards the camera as
+  /// a line in ideal pixels: the third edge of a corner whose model has_side
+  /// (from near the corner), or the corner's own vertical edge beyond far_px
+  /// (the part its corner fit did not use). The corner itself is unchanged; the line goes into CornerObservation::side
   /// for the pose solve (differential.h refine_motion_with_lines).
   bool side_edges = true;
   double side_far_px = 280.0;      ///< last scan line along the side edge
@@ -130,6 +131,8 @@ struct SideLine {
   double residual_px = 0.0;
   int inliers = 0;
   int scanned = 0;
+  /// The 3D edge's direction from the corner (gripper frame).
+  Eigen::Vector3d dir_in_gripper = Eigen::Vector3d::UnitZ();
   /// Variance of the offset at s (px^2) and the covariance of the offsets at s and t.
   double offset_covariance(double s, double t) const { return offset_var_px2 + s * t * slope_var; }
 };
