@@ -8,7 +8,8 @@
 //   L=build/ws/devel/lib; g++ -O2 -std=c++17 scripts/dev/sim_static_bias.cpp -Iinclude -I/usr/include/eigen3 \
 //     -I/usr/include/opencv4 -L$L -Wl,-rpath,$PWD/$L -lselfview_node_parts -lselfview_online -lselfview_calib \
 //     -lselfview_detect -lselfview_core -lopencv_core -lyaml-cpp -o build/sim_static_bias
-//   build/sim_static_bias config/scenarios/paper.yaml test/rostest/rostest_timeline.yaml T_S FRAMES [SUPERSAMPLES]
+//   build/sim_static_bias config/scenarios/paper.yaml test/rostest/rostest_timeline.yaml T_S FRAMES [SUPERSAMPLES [SIDE_LINES]]
+// SIDE_LINES 0 turns OnlineOptions::use_side_lines off (default on).
 #include <cstdio>
 #include <cstdlib>
 #include <map>
@@ -32,7 +33,7 @@ int main(int argc, char** argv) {
   const double t = std::atof(argv[3]);
   const int n = std::atoi(argv[4]);
   node::SimSourceOptions so;
-  if (argc > 5) so.supersamples = std::atoi(argv[5]);
+  if (argc > 5 && std::atoi(argv[5]) > 0) so.supersamples = std::atoi(argv[5]);
   node::SimSource sim(sc, tl, so);
   // The pose at t as the node reaches it: the estimate starts from the truth
   // (the node has settled on it); single frames unfiltered, and a filtered run.
@@ -40,12 +41,13 @@ int main(int argc, char** argv) {
   online::OnlineOptions single;
   online::OnlineOptions filtered;
   filtered.filter = true;
+  if (argc > 6) single.use_side_lines = filtered.use_side_lines = std::atoi(argv[6]) != 0;
   online::OnlineCalibrator one(sc.camera, sc.gripper_points, sc.fingers, truth, single);
   online::OnlineCalibrator avg(sc.camera, sc.gripper_points, sc.fingers, truth, filtered);
   std::map<std::string, Eigen::Vector2d> sum;
   std::map<std::string, int> cnt;
   Vector6d mean = Vector6d::Zero(), sq = Vector6d::Zero();
-  int m = 0;
+  int m = 0, lines = 0;
   Eigen::Isometry3d last = truth;
   for (int k = 0; k < n; ++k) {
     const auto f = sim.frame(t, std::uint64_t(k));
@@ -66,6 +68,7 @@ int main(int argc, char** argv) {
       ++cnt[c.name];
     }
     if (!r.measured) continue;
+    lines += r.side_lines_used;
     const Vector6d e = motion_log(r.cam_from_gripper * f->cam_from_gripper.inverse());
     mean += e;
     sq += e.cwiseProduct(e);
@@ -78,6 +81,7 @@ int main(int argc, char** argv) {
   mean /= m;
   const Vector6d sd = (sq / m - mean.cwiseProduct(mean)).cwiseMax(0.0).cwiseSqrt();
   const double r2d = 180.0 / M_PI;
+  std::printf("side lines used per frame: %.2f\n", double(lines) / m);
   std::printf("single frames (%d): camera rotation error mean [% .5f % .5f % .5f] deg (|mean| %.5f), std [%.5f %.5f %.5f] deg\n",
               m, mean[0] * r2d, mean[1] * r2d, mean[2] * r2d, mean.head<3>().norm() * r2d, sd[0] * r2d, sd[1] * r2d,
               sd[2] * r2d);

@@ -62,6 +62,8 @@ void OnlineOptions::validate() const {
   nonneg(stale_after_s, "stale_after_s");
   if (!(lost_after_s >= stale_after_s)) bad("lost_after_s must be >= stale_after_s");
   if (!std::isfinite(sigma_px)) bad("sigma_px must be finite");
+  nonneg(side_line_floor_px, "side_line_floor_px");
+  if (!(max_side_line_residual_px > 0.0)) bad("max_side_line_residual_px must be > 0");
 }
 
 namespace {
@@ -74,6 +76,61 @@ struct Measurement {
 };
 
 double deg(double rad) { return rad * 180.0 / M_PI; }
+
+/// The measured side lines of the used corners `idx` as 3D lines in the frame
+/// `frame_from_gripper` maps the gripper points `g` to.
+std::vector<LineCorrespondence> side_lines(const std::vector<detect::CornerObservation>& corners,
+                                           const std::vector<size_t>& idx, const std::vector<Eigen::Vector3d>& g,
+                                           const Eigen::Isometry3d& frame_from_gripper) {
+  std::vector<LineCorrespondence> out;
+  for (size_t i : idx) {
+    const detect::SideLine& s = corners[i].side;
+    if (!s.visible) continue;
+    LineCorrespondence l;
+    l.point_in_cam = frame_from_gripper * g[i];
+    l.dir_in_cam = frame_from_gripper.linear() * s.dir_in_gripper;
+    l.image.point = s.point;
+    l.image.dir = s.dir;
+    l.image.offset_var_px2 = s.offset_var_px2;
+    l.image.slope_var = s.slope_var;
+    l.image.s_min_px = s.s_min_px;
+    l.image.s_max_px = s.s_max_px;
+    out.push_back(l);
+  }
+  return out;
+}
+
+/// refine_motion_with_lines from `start`, dropping the line with the worst
+/// end residual while it exceeds max_px; nullopt when it fails (the caller
+/// keeps its point-only solution). `used` receives the lines kept.
+std::optional<MotionEstimate> refine_with_lines(const CameraModel& cam, const std::vector<Eigen::Vector3d>& pts,
+                                                const std::vector<Eigen::Vector2d>& px,
+                                                std::vector<LineCorrespondence> lines, const LineMotionOptions& lo,
+                                                const Eigen::Isometry3d& start, double max_px, int* used) {
+  *used = 0;
+  while (!lines.empty()) {
+    MotionEstimate e = refine_motion_with_lines(cam, pts, px, lines, lo, start);
+    if (e.status == MotionStatus::kNotConverged) e.status = MotionStatus::kOk;
+    if (!e.ok()) return std::nullopt;
+    size_t worst = 0;
+    double worst_r = -1.0;
+    for (size_t k = 0; k < lines.size(); ++k) {
+      Eigen::Vector3d anchors[2];
+      Eigen::Vector2d r;
+      double m = std::numeric_limits<double>::infinity();
+      if (line_anchor_points(cam, e.cam_new_from_cam, lines[k], anchors) &&
+          line_residuals(cam, e.cam_new_from_cam, lines[k].image, anchors, &r))
+        m = r.cwiseAbs().maxCoeff();
+      if (m > worst_r) worst_r = m, worst = k;
+    }
+    if (worst_r <= max_px) {
+      *used = int(lines.size());
+      return e;
+    }
+    lines.erase(lines.begin() + long(worst));
+  }
+  return std::nullopt;
+}
 
 }  // namespace
 
@@ -403,6 +460,25 @@ OnlineResult OnlineCalibrator::Impl::solve(std::vector<detect::CornerObservation
     gsub.push_back(g[i]);
     px.push_back(corners[i].px);
   }
+  // The side lines (non-coplanar evidence) in the motion, after the corner
+  // gates and at the opening they found.
+  LineMotionOptions lo;
+  lo.iteration = io;
+  lo.line_floor_px = opt.side_line_floor_px;
+  if (!(lo.iteration.sigma_px > 0.0)) {
+    const double n2 = 2.0 * double(idx.size());
+    lo.iteration.sigma_px = std::max(1e-3, fit.residual_rms_px * std::sqrt(n2 / std::max(1.0, n2 - 6.0)));
+  }
+  const Matrix6d points_only_cov = fit.covariance;
+  if (opt.use_side_lines) {
+    int used = 0;
+    const auto with = refine_with_lines(cam, in_base, px, side_lines(corners, idx, g, base), lo, fit.cam_new_from_cam,
+                                        opt.max_side_line_residual_px, &used);
+    if (with) {
+      fit = *with;
+      r.side_lines_used = used;
+    }
+  }
   // The mode, from the (accurate) fitted motion relative to the base, eq 14.
   const double step_delta = deg(fit.delta()), step_d = fit.d() * 1e3;
   r.step_delta_deg = step_delta;
@@ -425,6 +501,17 @@ OnlineResult OnlineCalibrator::Impl::solve(std::vector<detect::CornerObservation
     if (!pr.ok) return hold(r, "recalibration failed: " + pr.reason, stamp);
     measured = pr.cam_from_model;
     if (pr.covariance.allFinite()) cov = pr.covariance;
+    if (opt.use_side_lines) {
+      // Refine the exterior orientation with the side lines (in the gripper frame).
+      int used = 0;
+      const auto with = refine_with_lines(cam, gsub, px, side_lines(corners, idx, g, Eigen::Isometry3d::Identity()), lo,
+                                          measured, opt.max_side_line_residual_px, &used);
+      if (with) {
+        measured = with->cam_new_from_cam;
+        cov = with->covariance;
+        r.side_lines_used = used;
+      }
+    }
     base = measured;
     filter_active = false;
     r.mode = OnlineMode::kRecalibrate;
@@ -440,6 +527,7 @@ OnlineResult OnlineCalibrator::Impl::solve(std::vector<detect::CornerObservation
       case UpdateMethod::kExact: {
         const MotionEstimate lin = solve_differential_motion(cam, in_base, px);
         if (!lin.ok()) return hold(r, std::string("eq 17: ") + selfview::to_string(lin.status), stamp);
+        cov = points_only_cov;  // the paper's updates use the corners only
         if (opt.update_method == UpdateMethod::kExact) {
           m.motion = update_exact(lin.xi, base) * base.inverse();
         } else {

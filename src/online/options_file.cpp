@@ -50,6 +50,9 @@ const std::map<std::string, Field>& fields() {
       {"lost_after_s", field(&OnlineOptions::lost_after_s)},
       {"sigma_px", field(&OnlineOptions::sigma_px)},
       {"estimate_jaw_opening", field(&OnlineOptions::estimate_jaw_opening)},
+      {"use_side_lines", field(&OnlineOptions::use_side_lines)},
+      {"side_line_floor_px", field(&OnlineOptions::side_line_floor_px)},
+      {"max_side_line_residual_px", field(&OnlineOptions::max_side_line_residual_px)},
   };
   return f;
 }

@@ -119,6 +119,21 @@ struct OnlineOptions {
   /// none). Needs >= 4 corners.
   bool estimate_jaw_opening = false;
 
+  /// Beyond the paper (issue #7): use the vertical finger edges the extractor
+  /// measures (detect::SideLine; corners.side_edges) in the motion solve
+  /// (differential.h refine_motion_with_lines) after the corner gates: the
+  /// coplanar corners leave the camera's turn about the fingertips weakly
+  /// observed, the edges leaving the contact plane pin it. Used with the
+  /// iterated update and to refine a recalibration (at the jaw opening the
+  /// corner solve found); the first-order / exact updates stay the paper's.
+  bool use_side_lines = true;
+  /// Added in quadrature to a side line's offset std (px): the fit's scatter
+  /// omits any bias of the edge.
+  double side_line_floor_px = 0.01;
+  /// A side line whose end is farther than this from the joint pose (px)
+  /// is dropped (and the solve repeated).
+  double max_side_line_residual_px = 0.3;
+
   /// The corner extractor's settings.
   detect::CornerOptions corners;
   /// When the search around the prediction finds fewer corners than a
@@ -162,6 +177,8 @@ struct OnlineResult {
   /// rms reprojection error of the used corners (distorted pixels).
   double residual_px = 0.0;
   int corners_used = 0;
+  /// Side lines (vertical finger edges) in the measurement (use_side_lines).
+  int side_lines_used = 0;
   /// The jaw opening used (given, estimated or the model's), metres.
   double jaw_opening_m = 0.0;
   /// Every modelled corner with its extraction / gating outcome (visible =
