@@ -344,5 +344,38 @@ TEST(OnlineCalibratorImages, RenderedFramesFromTheReference) {
   }
 }
 
+TEST(OnlineCalibratorImages, SideLinesReduceTheRotationError) {
+  // Rendered on-line frames, seeded, update- and recalibration-sized drifts,
+  // each measured from the reference by a fresh calibrator with and without
+  // the vertical finger edges (use_side_lines): the lines are found and used,
+  // and the rms camera rotation error drops (the corners alone leave the turn
+  // about the fingertips weakly observed).
+  const sim::SelfViewSimulator sim(S());
+  std::mt19937_64 rng(83);
+  double sq[2] = {0.0, 0.0};
+  int n = 0, lines = 0;
+  for (int k = 0; k < 8; ++k) {
+    const sim::Disturbance d = sim.draw_disturbance(size_t(k % 2), rng);
+    const sim::Frame f = sim.render(sim.online_shot(rng(), d));
+    for (int use = 0; use < 2; ++use) {
+      OnlineOptions o;
+      o.use_side_lines = use == 1;
+      OnlineCalibrator cal(S().camera, S().gripper_points, S().fingers, S().mount.cam_from_gripper(), o);
+      const OnlineResult r = cal.process(f.image, 0.0);
+      ASSERT_TRUE(r.measured) << "frame " << k << ": " << r.reason;
+      if (use) lines += r.side_lines_used;
+      else EXPECT_EQ(r.side_lines_used, 0);
+      const double e = rotation_angle((r.cam_from_gripper * f.truth.shot.cam_from_gripper.inverse()).linear());
+      sq[use] += e * e;
+    }
+    ++n;
+  }
+  const double rms0 = std::sqrt(sq[0] / n) * 180.0 / M_PI, rms1 = std::sqrt(sq[1] / n) * 180.0 / M_PI;
+  std::printf("rotation error rms over %d frames: corners only %.4f deg, with side lines %.4f deg (%.1f lines a frame)\n", n,
+              rms0, rms1, double(lines) / n);
+  EXPECT_GE(lines, 2 * n);
+  EXPECT_LT(rms1, 0.5 * rms0);  // 0.0111 vs 0.0342 deg measured
+}
+
 }  // namespace
 }  // namespace selfview
