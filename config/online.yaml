@@ -13,13 +13,16 @@ lost_after_s: 5
 max_prediction_offset_px: 100
 max_reprojection_px: 0.6
 max_residual_px: 0.5
+max_side_line_residual_px: 0.3
 min_corners: 3
 min_recalibration_corners: 4
 recalibrate_limit_deg: 1.01375
 recalibrate_limit_mm: 0.474887
 recalibration_method: visp
+side_line_floor_px: 0.01
 sigma_px: 0.05
 stale_after_s: 0.5
 update_limit_deg: 0.829431
 update_limit_mm: 0.388544
 update_method: iterated
+use_side_lines: true

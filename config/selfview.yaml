@@ -54,6 +54,8 @@ jaw_opening_m: 0.0           # the gripper's opening when fixed and known; <= 0:
 update_method: iterated      # first_order (the paper's eq 13) | exact (SE(3)) | iterated (Gauss-Newton, ML)
 recalibration_method: visp   # visp | ippe | sqpnp | iterated
 estimate_jaw_opening: false  # the opening as a 7th unknown (needs >= 4 corners)
+use_side_lines: true         # beyond the paper: the vertical finger edges in the motion solve (they pin
+                             # the camera's turn about the coplanar fingertips; README, issue #7)
 # update_limit_deg:          # update (eq 17) while the motion from the base stays within these ...
 # update_limit_mm:           #   (d: the camera centre's displacement, eq 14)
 # recalibrate_limit_deg:     # ... recalibrate (exterior orientation) beyond these; in between keep the mode

@@ -108,6 +108,8 @@ SelfViewNode::SelfViewNode(ros::NodeHandle nh, ros::NodeHandle pnh)
     options_.recalibration_method =
         online::parse_recalibration_method(pnh_.param<std::string>("recalibration_method", "visp"));
     options_.estimate_jaw_opening = pnh_.param("estimate_jaw_opening", false);
+    options_.use_side_lines = pnh_.param("use_side_lines", options_.use_side_lines);
+    options_.corners.side_edges = options_.use_side_lines;
     options_.validate();
     calibrator_ = std::make_unique<online::OnlineCalibrator>(camera_file_.camera, points_, gripper_file_.fingers,
                                                              hand_eye_.cam_from_gripper, options_);

@@ -257,21 +257,17 @@ TEST_F(NodeSim, Reconfigure) {
 // The issue's tolerance: gripper -> camera within 0.05 mm and 0.01 deg of the truth after each
 // scripted disturbance (worst of ten consecutive frames each time).
 //
-// NOT MET, so disabled from the default run (issue 7 stays open; README "The ROS 1 node"). Run it
-// with --gtest_also_run_disabled_tests (or GTEST_ALSO_RUN_DISABLED_TESTS=1). Measured (2026-12-13):
-// 0.016 deg before the disturbances, 0.010-0.021 deg after them; every mm figure is within 0.05 mm.
-// The cause is a fixed bias, not noise the filter leaves: scripts/dev/sim_static_bias.cpp (the node's
-// SimSource and OnlineCalibrator without ROS) on the start pose gives single-frame rotation errors of
-// std 0.023 / 0.020 deg about camera x / y around a mean of 0.016 deg, and the filter (no jump reset
-// fires in a static segment) converges to that mean. The simulator's renderer is deterministic, so
-// every frame of a static pose has the same radiance (the cache is exact, not the cause) and only
-// the sensor noise changes; the extracted corners carry the same 0.01-0.05 px offsets from the true
-// projection in every frame, and the weakly observed turn of the camera about the fingertips turns
-// them into ~0.01 deg. About half is the renderer's 34-sample pixel integration (144 samples: mean
-// 0.009 deg at the start pose, 0.006 deg after the cable pull); the rest is the corner extractor's
-// own bias on these images (a signed, re-centred gradient centroid removes the bright-side pull of
-// rectified shot noise but not that, and let an occluder's corner through: not kept).
-TEST_F(NodeSim, DISABLED_WithinTolerance) {
+// Met since the calibrator uses the vertical finger edges (OnlineOptions::use_side_lines, issue #7):
+// measured 2026-12-13, three runs (`GTEST_ALSO_RUN_DISABLED_TESTS=1 rostest selfview node_sim.test`
+// while it was disabled): worst 0.0070 mm / 0.0035 deg before the disturbances, 0.0070 mm / 0.0034
+// deg after the cable pull, 0.0126 / 0.0062 after the loosened mount, 0.0137 / 0.0071 after the
+// camera came back, 0.0131 / 0.0067 after ~reset and ~calibrate_offline. With the corners alone it
+// was 0.016 deg before and 0.010-0.021 deg after: the six fingertip corners are coplanar, so the
+// camera's turn about them is weakly observed and the corner extractor's fixed per-pose bias
+// (0.01-0.05 px, which no filter over frames of a static pose removes) became ~0.016 deg
+// (scripts/dev/sim_static_bias.cpp: `... rostest_timeline.yaml 0 100 0 0` gives 0.0161 deg filtered,
+// `... 0 100 0 1` 0.0039 deg).
+TEST_F(NodeSim, WithinTolerance) {
   ASSERT_GE(accuracy_.size(), 3u);
   for (const auto& a : accuracy_) {
     EXPECT_LT(a.mm, kTolMm) << a.when;
