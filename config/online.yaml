@@ -19,7 +19,7 @@ min_recalibration_corners: 4
 recalibrate_limit_deg: 1.01375
 recalibrate_limit_mm: 0.474887
 recalibration_method: visp
-side_line_floor_px: 0.01
+side_line_floor_px: 0.03
 sigma_px: 0.05
 stale_after_s: 0.5
 update_limit_deg: 0.829431

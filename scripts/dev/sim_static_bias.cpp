@@ -8,8 +8,9 @@
 //   L=build/ws/devel/lib; g++ -O2 -std=c++17 scripts/dev/sim_static_bias.cpp -Iinclude -I/usr/include/eigen3 \
 //     -I/usr/include/opencv4 -L$L -Wl,-rpath,$PWD/$L -lselfview_node_parts -lselfview_online -lselfview_calib \
 //     -lselfview_detect -lselfview_core -lopencv_core -lyaml-cpp -o build/sim_static_bias
-//   build/sim_static_bias config/scenarios/paper.yaml test/rostest/rostest_timeline.yaml T_S FRAMES [SUPERSAMPLES [SIDE_LINES]]
-// SIDE_LINES 0 turns OnlineOptions::use_side_lines off (default on).
+//   build/sim_static_bias config/scenarios/paper.yaml test/rostest/rostest_timeline.yaml T_S FRAMES [SUPERSAMPLES [SIDE_LINES [FLOOR_PX]]]
+// SUPERSAMPLES 0: the node's default; SIDE_LINES 0 turns OnlineOptions::use_side_lines off (default
+// on); FLOOR_PX sets OnlineOptions::side_line_floor_px.
 #include <cstdio>
 #include <cstdlib>
 #include <map>
@@ -42,6 +43,7 @@ int main(int argc, char** argv) {
   online::OnlineOptions filtered;
   filtered.filter = true;
   if (argc > 6) single.use_side_lines = filtered.use_side_lines = std::atoi(argv[6]) != 0;
+  if (argc > 7) single.side_line_floor_px = filtered.side_line_floor_px = std::atof(argv[7]);
   online::OnlineCalibrator one(sc.camera, sc.gripper_points, sc.fingers, truth, single);
   online::OnlineCalibrator avg(sc.camera, sc.gripper_points, sc.fingers, truth, filtered);
   std::map<std::string, Eigen::Vector2d> sum;

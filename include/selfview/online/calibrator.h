@@ -128,8 +128,12 @@ struct OnlineOptions {
   /// corner solve found); the first-order / exact updates stay the paper's.
   bool use_side_lines = true;
   /// Added in quadrature to a side line's offset std (px): the fit's scatter
-  /// omits any bias of the edge.
-  double side_line_floor_px = 0.01;
+  /// omits any bias of the edge. 0.01 trusted the lines too much on the
+  /// paper's rendered images (the TCP depth error grew in `evaluate --mode
+  /// images`, table 2's 4P-I beyond 1.3x its corner CRLB); 0.03 and 0.06
+  /// both keep every table target and the bound, and 0.03 keeps the static
+  /// rotation bias at 0.005 deg (0.0039 with 0.01, 0.016 without lines).
+  double side_line_floor_px = 0.03;
   /// A side line whose end is farther than this from the joint pose (px)
   /// is dropped (and the solve repeated).
   double max_side_line_residual_px = 0.3;
