@@ -49,7 +49,7 @@ jaw_opening_m: 0.0           # the gripper's opening when fixed and known; <= 0:
 # --- the on-line calibrator (eq 14 limits, gates, filter) -------------------------
 # Unset keys take the calibrator's defaults (include/selfview/online/calibrator.h,
 # OnlineOptions: the limits come from `selfview sweep` on the paper's scenario).
-# All but the first three can also be changed at run time (dynamic_reconfigure,
+# All but the first four can also be changed at run time (dynamic_reconfigure,
 # cfg/Selfview.cfg); a change that fails validation is refused and reported back.
 update_method: iterated      # first_order (the paper's eq 13) | exact (SE(3)) | iterated (Gauss-Newton, ML)
 recalibration_method: visp   # visp | ippe | sqpnp | iterated

@@ -374,7 +374,7 @@ TEST(OnlineCalibratorImages, SideLinesReduceTheRotationError) {
   std::printf("rotation error rms over %d frames: corners only %.4f deg, with side lines %.4f deg (%.1f lines a frame)\n", n,
               rms0, rms1, double(lines) / n);
   EXPECT_GE(lines, 2 * n);
-  EXPECT_LT(rms1, 0.5 * rms0);  // 0.0111 vs 0.0342 deg measured
+  EXPECT_LT(rms1, 0.5 * rms0);  // 0.0100 vs 0.0342 deg measured
 }
 
 }  // namespace
