@@ -45,6 +45,19 @@ void BM_ExtractCornersTracking(benchmark::State& state) {
 }
 BENCHMARK(BM_ExtractCornersTracking)->Unit(benchmark::kMicrosecond);
 
+// The same without the side lines (CornerOptions::side_edges): what they cost.
+void BM_ExtractCornersTrackingNoSideLines(benchmark::State& state) {
+  cv::setNumThreads(1);
+  const Fixture& f = fx();
+  CornerOptions o;
+  o.side_edges = false;
+  for (auto _ : state) {
+    auto obs = extract_corners(f.frame.image, f.s.camera, f.models, f.shot.cam_from_gripper, o);
+    benchmark::DoNotOptimize(obs.data());
+  }
+}
+BENCHMARK(BM_ExtractCornersTrackingNoSideLines)->Unit(benchmark::kMicrosecond);
+
 void BM_ExtractCornersAfterJump(benchmark::State& state) {
   cv::setNumThreads(1);
   const Fixture& f = fx();
