@@ -49,11 +49,13 @@ jaw_opening_m: 0.0           # the gripper's opening when fixed and known; <= 0:
 # --- the on-line calibrator (eq 14 limits, gates, filter) -------------------------
 # Unset keys take the calibrator's defaults (include/selfview/online/calibrator.h,
 # OnlineOptions: the limits come from `selfview sweep` on the paper's scenario).
-# All but the first three can also be changed at run time (dynamic_reconfigure,
+# All but the first four can also be changed at run time (dynamic_reconfigure,
 # cfg/Selfview.cfg); a change that fails validation is refused and reported back.
 update_method: iterated      # first_order (the paper's eq 13) | exact (SE(3)) | iterated (Gauss-Newton, ML)
 recalibration_method: visp   # visp | ippe | sqpnp | iterated
 estimate_jaw_opening: false  # the opening as a 7th unknown (needs >= 4 corners)
+use_side_lines: true         # beyond the paper: the vertical finger edges in the motion solve (they pin
+                             # the camera's turn about the coplanar fingertips; README, issue #7)
 # update_limit_deg:          # update (eq 17) while the motion from the base stays within these ...
 # update_limit_mm:           #   (d: the camera centre's displacement, eq 14)
 # recalibrate_limit_deg:     # ... recalibrate (exterior orientation) beyond these; in between keep the mode
