@@ -252,6 +252,68 @@ inline std::optional<Eigen::MatrixXd> motion_jacobian(const CameraModel& cam,
   return J;
 }
 
+namespace detail {
+/// Adds the reprojection residuals of points moved by `at` (left
+/// perturbation), weighted by w, to the normal equations N, g and their
+/// unweighted squared sum to ss. False when a point does not project.
+inline bool accumulate_points(const CameraModel& cam, const Eigen::Isometry3d& at,
+                              const std::vector<Eigen::Vector3d>& points_in_cam,
+                              const std::vector<Eigen::Vector2d>& observed_px, double w, Matrix6d* N, Vector6d* g,
+                              double* ss) {
+  Matrix23d dp;
+  Matrix26d Ji;
+  for (size_t i = 0; i < points_in_cam.size(); ++i) {
+    const Eigen::Vector3d q = at * points_in_cam[i];
+    const auto px = project(cam, q, &dp);
+    if (!px) return false;
+    Ji.leftCols<3>() = -dp * hat(q);
+    Ji.rightCols<3>() = dp;
+    const Eigen::Vector2d r = observed_px[i] - *px;
+    N->noalias() += w * (Ji.transpose() * Ji);
+    g->noalias() += w * (Ji.transpose() * r);
+    *ss += r.squaredNorm();
+  }
+  return true;
+}
+
+/// The Gauss-Newton iteration on SE(3) that the motion refiners share: from
+/// *M, left-multiplied steps Exp(N^-1 g) of the normal equations that
+/// `linearise(M)` fills into N and g (held by the caller), until the largest
+/// step component is below io.step_tolerance or after io.max_iterations;
+/// then linearised once more at the solution, with N^-1 in *Ninv and the
+/// largest last step in *last_step. False, with est->status set, when a
+/// projection fails or N is ill-conditioned.
+template <typename Linearise>
+bool gauss_newton_se3(Linearise&& linearise, const Matrix6d& N, const Vector6d& g, const IterationOptions& io,
+                      Eigen::Isometry3d* M, Matrix6d* Ninv, double* last_step, MotionEstimate* est) {
+  *last_step = std::numeric_limits<double>::infinity();
+  for (int it = 0; it < io.max_iterations; ++it) {
+    if (!linearise(*M)) {
+      est->status = MotionStatus::kProjectionFailed;
+      return false;
+    }
+    Vector6d step;
+    est->rcond = solve_equilibrated(N, g, &step, Ninv);
+    if (!(est->rcond >= io.linear.min_rcond) || !step.allFinite()) {
+      est->status = MotionStatus::kIllConditioned;
+      return false;
+    }
+    *M = motion_exp(step) * *M;
+    est->iterations = it + 1;
+    *last_step = step.cwiseAbs().maxCoeff();
+    if (*last_step < io.step_tolerance) break;
+  }
+  // Final residual and information at the solution.
+  if (!linearise(*M)) {
+    est->status = MotionStatus::kProjectionFailed;
+    return false;
+  }
+  Vector6d unused;
+  est->rcond = solve_equilibrated(N, Vector6d::Zero(), &unused, Ninv);
+  return true;
+}
+}  // namespace detail
+
 /// Gauss-Newton on SE(3) ("an iterative procedure which could improve
 /// accuracy", section 4): minimises the reprojection error in distorted
 /// pixels over the exact motion cam_new_from_cam, starting from `initial`
@@ -288,48 +350,13 @@ inline MotionEstimate refine_motion(const CameraModel& cam,
     N.setZero();
     g.setZero();
     ss = 0.0;
-    Matrix23d dp;
-    Matrix26d Ji;
-    for (size_t i = 0; i < n; ++i) {
-      const Eigen::Vector3d q = at * points_in_cam[i];
-      const auto px = project(cam, q, &dp);
-      if (!px) return false;
-      Ji.leftCols<3>() = -dp * hat(q);
-      Ji.rightCols<3>() = dp;
-      const Eigen::Vector2d r = observed_px[i] - *px;
-      N.noalias() += Ji.transpose() * Ji;
-      g.noalias() += Ji.transpose() * r;
-      ss += r.squaredNorm();
-    }
-    return true;
+    return detail::accumulate_points(cam, at, points_in_cam, observed_px, 1.0, &N, &g, &ss);
   };
 
   Matrix6d Ninv = Matrix6d::Zero();
-  double last_step = std::numeric_limits<double>::infinity();
-  for (int it = 0; it < options.max_iterations; ++it) {
-    if (!linearise(M)) {
-      est.status = MotionStatus::kProjectionFailed;
-      return est;
-    }
-    Vector6d step;
-    est.rcond = detail::solve_equilibrated(N, g, &step, &Ninv);
-    if (!(est.rcond >= options.linear.min_rcond) || !step.allFinite()) {
-      est.status = MotionStatus::kIllConditioned;
-      return est;
-    }
-    M = motion_exp(step) * M;
-    est.iterations = it + 1;
-    last_step = step.cwiseAbs().maxCoeff();
-    if (last_step < options.step_tolerance) break;
-  }
-  // Final residual and information at the solution.
-  if (!linearise(M)) {
-    est.status = MotionStatus::kProjectionFailed;
-    return est;
-  }
+  double last_step = 0.0;
+  if (!detail::gauss_newton_se3(linearise, N, g, options, &M, &Ninv, &last_step, &est)) return est;
   est.residual_rms_px = std::sqrt(ss / double(n));
-  Vector6d unused;
-  est.rcond = detail::solve_equilibrated(N, Vector6d::Zero(), &unused, &Ninv);
   double sigma2 = options.sigma_px * options.sigma_px;
   if (!(options.sigma_px > 0.0) && 2 * n > 6) sigma2 = ss / double(2 * n - 6);
   if (sigma2 > 0.0) est.covariance = sigma2 * Ninv;
@@ -498,19 +525,8 @@ inline MotionEstimate refine_motion_with_lines(const CameraModel& cam,
     N.setZero();
     g.setZero();
     ss = 0.0;
-    Matrix23d dp;
+    if (!detail::accumulate_points(cam, at, points_in_cam, observed_px, w_pt, &N, &g, &ss)) return false;
     Matrix26d Ji;
-    for (size_t i = 0; i < n; ++i) {
-      const Eigen::Vector3d q = at * points_in_cam[i];
-      const auto px = project(cam, q, &dp);
-      if (!px) return false;
-      Ji.leftCols<3>() = -dp * hat(q);
-      Ji.rightCols<3>() = dp;
-      const Eigen::Vector2d r = observed_px[i] - *px;
-      N.noalias() += w_pt * (Ji.transpose() * Ji);
-      g.noalias() += w_pt * (Ji.transpose() * r);
-      ss += r.squaredNorm();
-    }
     for (size_t k = 0; k < prep.size(); ++k) {
       Eigen::Vector2d r;
       if (!line_residuals(cam, at, prep[k].image, prep[k].anchors, &r, &Ji)) return false;
@@ -523,30 +539,9 @@ inline MotionEstimate refine_motion_with_lines(const CameraModel& cam,
   };
 
   Matrix6d Ninv = Matrix6d::Zero();
-  double last_step = std::numeric_limits<double>::infinity();
-  for (int it = 0; it < io.max_iterations; ++it) {
-    if (!linearise(M)) {
-      est.status = MotionStatus::kProjectionFailed;
-      return est;
-    }
-    Vector6d step;
-    est.rcond = detail::solve_equilibrated(N, g, &step, &Ninv);
-    if (!(est.rcond >= io.linear.min_rcond) || !step.allFinite()) {
-      est.status = MotionStatus::kIllConditioned;
-      return est;
-    }
-    M = motion_exp(step) * M;
-    est.iterations = it + 1;
-    last_step = step.cwiseAbs().maxCoeff();
-    if (last_step < io.step_tolerance) break;
-  }
-  if (!linearise(M)) {
-    est.status = MotionStatus::kProjectionFailed;
-    return est;
-  }
+  double last_step = 0.0;
+  if (!detail::gauss_newton_se3(linearise, N, g, io, &M, &Ninv, &last_step, &est)) return est;
   est.residual_rms_px = std::sqrt(ss / double(n));
-  Vector6d unused;
-  est.rcond = detail::solve_equilibrated(N, Vector6d::Zero(), &unused, &Ninv);
   est.covariance = Ninv;
   est.cam_new_from_cam = M;
   est.xi = motion_log(M);

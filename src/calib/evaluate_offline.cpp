@@ -1,6 +1,7 @@
 #include "selfview/calib/evaluate_offline.h"
 
 #include <cmath>
+#include <limits>
 #include <cstdio>
 #include <functional>
 #include <map>
@@ -106,15 +107,20 @@ nlohmann::json trial_record(const HandEyeResult& r, const sim::FrameTruth& truth
                            {"cov", mat_json(c.quality.covariance_px2)},
                            {"std_px", c.quality.std_px}});
   }
-  nlohmann::json discs = nlohmann::json::array();
-  for (const auto& p : r.plate.points) {
+  // The truth disc a detection belongs to: the nearest within 2 px, or none.
+  auto matched_truth = [&](const Eigen::Vector2d& px) -> const sim::DiscTruth* {
     const sim::DiscTruth* best = nullptr;
-    double bd = 1e9;
+    double bd = std::numeric_limits<double>::infinity();
     for (const auto& dt : truth.discs) {
-      const double dd = (dt.px - p.px).norm();
+      const double dd = (dt.px - px).norm();
       if (dd < bd) bd = dd, best = &dt;
     }
-    if (!best || bd > 2.0) continue;
+    return bd <= 2.0 ? best : nullptr;
+  };
+  nlohmann::json discs = nlohmann::json::array();
+  for (const auto& p : r.plate.points) {
+    const sim::DiscTruth* best = matched_truth(p.px);
+    if (!best) continue;
     discs.push_back({{"px", mat_json(p.px)},
                      {"err", mat_json(p.px - best->px)},
                      {"visible", best->visible},
@@ -129,13 +135,8 @@ nlohmann::json trial_record(const HandEyeResult& r, const sim::FrameTruth& truth
     double ss = 0.0;
     int n = 0;
     for (const auto& p : r.plate.points) {
-      const sim::DiscTruth* best = nullptr;
-      double bd = 1e9;
-      for (const auto& dt : truth.discs) {
-        const double dd = (dt.px - p.px).norm();
-        if (dd < bd) bd = dd, best = &dt;
-      }
-      if (!best || bd > 2.0) continue;
+      const sim::DiscTruth* best = matched_truth(p.px);
+      if (!best) continue;
       const Eigen::Vector3d P(p.index.x() * pitch_m, p.index.y() * pitch_m, 0.0);
       vt.plate_points.push_back(P);
       vt.pixels.push_back(best->px);

@@ -282,6 +282,31 @@ std::vector<Peak> scan_edge(const cv::Mat& img, const CameraModel& cam, const Ei
   return peaks;
 }
 
+/// The strongest peak of each scan line (peaks ordered by scan line).
+std::vector<EdgePoint> strongest_per_line(const std::vector<Peak>& peaks) {
+  std::vector<EdgePoint> out;
+  for (size_t i = 0; i < peaks.size();) {
+    size_t j = i, arg = i;
+    for (; j < peaks.size() && peaks[j].line == peaks[i].line; ++j)
+      if (peaks[j].p.gradient > peaks[arg].p.gradient) arg = j;
+    out.push_back(peaks[arg].p);
+    i = j;
+  }
+  return out;
+}
+
+/// Where the flanks of a clean step begin: beyond the blur, scaled with the
+/// edge's typical profile width over the coarse peaks (a blurrier camera, a
+/// wider clean zone), at least kFlankInnerPx.
+double clean_flank_inner(const std::vector<Peak>& coarse) {
+  if (coarse.empty()) return kFlankInnerPx;
+  std::vector<double> widths;
+  widths.reserve(coarse.size());
+  for (const Peak& p : coarse) widths.push_back(p.width);
+  std::nth_element(widths.begin(), widths.begin() + long(widths.size() / 2), widths.end());
+  return std::max(kFlankInnerPx, kFlankWidths * widths[widths.size() / 2]);
+}
+
 /// The straight edge among the peaks: RANSAC over pairs of peaks on
 /// different scan lines, hypotheses within max_turn of the predicted
 /// direction, at most one inlier per scan line; then the peak nearest the
@@ -386,15 +411,7 @@ Attempt attempt(const cv::Mat& img, const CameraModel& cam, const Eigen::Vector2
                   wide, &scanned);
     const ScanPattern fine{near, far, step, o.middle_step_factor};
     std::vector<EdgePoint> pts = straight_edge(coarse, d, 0.6, 10.0 * M_PI / 180.0);
-    // The flanks of a clean step lie beyond the blur: scale them with the
-    // edge's typical profile width (a blurrier camera, a wider clean zone).
-    double flank_inner = kFlankInnerPx;
-    if (!coarse.empty()) {
-      std::vector<double> widths;
-      for (const Peak& p : coarse) widths.push_back(p.width);
-      std::nth_element(widths.begin(), widths.begin() + long(widths.size() / 2), widths.end());
-      flank_inner = std::max(kFlankInnerPx, kFlankWidths * widths[widths.size() / 2]);
-    }
+    const double flank_inner = clean_flank_inner(coarse);
     // Second pass: the strongest peak within +-1.5 px of the RANSAC line on
     // each scan line, for the robust least-squares fit below.
     if (const auto first = fit_line(pts, 2)) {
@@ -412,14 +429,7 @@ Attempt attempt(const cv::Mat& img, const CameraModel& cam, const Eigen::Vector2
       scanned = 0;
       const std::vector<Peak> close =
           scan_edge(img, cam, centre, d, fine, o, 0.5, narrow, &scanned, flank_inner);
-      pts.clear();
-      for (size_t i = 0; i < close.size();) {
-        size_t j = i, arg = i;
-        for (; j < close.size() && close[j].line == close[i].line; ++j)
-          if (close[j].p.gradient > close[arg].p.gradient) arg = j;
-        pts.push_back(close[arg].p);
-        i = j;
-      }
+      pts = strongest_per_line(close);
     }
     at.q.scanned[k] = scanned;
     int in_image = 0;  // scan lines fully inside the image
@@ -535,13 +545,7 @@ SideLine measure_side(const cv::Mat& img, const CameraModel& cam, const Eigen::V
   const std::vector<Peak> coarse =
       scan_edge(img, cam, corner, d, ScanPattern{near, far, 2.0 * o.side_step_px}, o, 1.0, wide, &scanned);
   std::vector<EdgePoint> pts = straight_edge(coarse, d, 0.6, 10.0 * M_PI / 180.0);
-  double flank_inner = kFlankInnerPx;
-  if (!coarse.empty()) {
-    std::vector<double> widths;
-    for (const Peak& p : coarse) widths.push_back(p.width);
-    std::nth_element(widths.begin(), widths.begin() + long(widths.size() / 2), widths.end());
-    flank_inner = std::max(kFlankInnerPx, kFlankWidths * widths[widths.size() / 2]);
-  }
+  const double flank_inner = clean_flank_inner(coarse);
   const auto first = fit_line(pts, 2);
   if (!first) {
     out.reason = "side edge: not found";
@@ -560,14 +564,7 @@ SideLine measure_side(const cv::Mat& img, const CameraModel& cam, const Eigen::V
     scanned = 0;
     const std::vector<Peak> close = scan_edge(img, cam, corner, d, ScanPattern{near, far, o.side_step_px}, o, 0.5,
                                               narrow, &scanned, flank_inner);
-    pts.clear();
-    for (size_t i = 0; i < close.size();) {
-      size_t j = i, arg = i;
-      for (; j < close.size() && close[j].line == close[i].line; ++j)
-        if (close[j].p.gradient > close[arg].p.gradient) arg = j;
-      pts.push_back(close[arg].p);
-      i = j;
-    }
+    pts = strongest_per_line(close);
   }
   out.scanned = scanned;
   int in_image = 0;
