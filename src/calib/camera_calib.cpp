@@ -201,13 +201,7 @@ CameraCalibResult calibrate_camera(const std::vector<PlateView>& views, int widt
   else if (!constant.empty()) problem.SetManifold(q.data(), new ceres::SubsetManifold(5, constant));
   const int free_q = 5 - int(constant.size());
 
-  ceres::Solver::Options so;
-  so.linear_solver_type = ceres::DENSE_SCHUR;
-  so.max_num_iterations = opt.max_iterations;
-  so.function_tolerance = 1e-14;
-  so.parameter_tolerance = 1e-14;
-  so.gradient_tolerance = 1e-16;
-  so.num_threads = 1;
+  const ceres::Solver::Options so = tight_solver_options(ceres::DENSE_SCHUR, opt.max_iterations);
   ceres::Solver::Summary summary;
   ceres::Solve(so, &problem, &summary);
   if (!summary.IsSolutionUsable())

@@ -115,4 +115,17 @@ class PlanarPointCost final : public ceres::SizedCostFunction<2, 5, 6, 3, 2> {
   Eigen::Matrix2d inv_sigma_;  ///< square-root information
 };
 
+/// Solver options of the calibrations' refinements: tolerances tight enough
+/// that the covariance is taken at the optimum, one thread (deterministic).
+inline ceres::Solver::Options tight_solver_options(ceres::LinearSolverType linear_solver, int max_iterations) {
+  ceres::Solver::Options so;
+  so.linear_solver_type = linear_solver;
+  so.max_num_iterations = max_iterations;
+  so.function_tolerance = 1e-14;
+  so.parameter_tolerance = 1e-14;
+  so.gradient_tolerance = 1e-16;
+  so.num_threads = 1;
+  return so;
+}
+
 }  // namespace selfview::calib

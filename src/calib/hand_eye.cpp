@@ -336,13 +336,7 @@ HandEyeResult calibrate_hand_eye(const cv::Mat& gray, const CameraModel& camera_
     if (options.single_image) problem.SetManifold(q.data(), new ceres::SubsetManifold(5, {kFy, kCx, kCy}));
     else problem.SetParameterBlockConstant(q.data());
     if (!res.inferred_points) problem.SetParameterBlockConstant(ab.data());
-    ceres::Solver::Options so;
-    so.linear_solver_type = ceres::DENSE_QR;
-    so.max_num_iterations = 100;
-    so.function_tolerance = 1e-14;
-    so.parameter_tolerance = 1e-14;
-    so.gradient_tolerance = 1e-16;
-    so.num_threads = 1;
+    const ceres::Solver::Options so = tight_solver_options(ceres::DENSE_QR, 100);
     ceres::Solver::Summary summary;
     ceres::Solve(so, &problem, &summary);
     if (!summary.IsSolutionUsable()) throw HandEyeError("the joint refinement failed: " + summary.message);

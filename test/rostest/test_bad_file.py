@@ -9,12 +9,7 @@ import unittest
 import rospkg
 import rostest
 
-def find_exe(name):
-    for d in os.environ.get("CMAKE_PREFIX_PATH", "").split(":"):
-        p = os.path.join(d, "lib", "selfview", name)
-        if os.path.exists(p):
-            return p
-    raise RuntimeError(name + " not found on CMAKE_PREFIX_PATH")
+from selfview_rostest_util import find_exe
 
 
 def find_node():

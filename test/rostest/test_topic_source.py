@@ -20,13 +20,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from sensor_msgs.msg import Image
 from tf2_msgs.msg import TFMessage
 
-
-def find_exe(name):
-    for d in os.environ.get("CMAKE_PREFIX_PATH", "").split(":"):
-        p = os.path.join(d, "lib", "selfview", name)
-        if os.path.exists(p):
-            return p
-    raise RuntimeError(name + " not found on CMAKE_PREFIX_PATH")
+from selfview_rostest_util import find_exe
 
 
 class TopicSource(unittest.TestCase):
