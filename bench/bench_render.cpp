@@ -44,7 +44,7 @@ void BM_Expose(benchmark::State& state) {
   sim.renderer().render(sim.scene(sim.online_shot(7)), &radiance);
   std::uint64_t seed = 1;
   for (auto _ : state) {
-    cv::Mat img = expose(paper().camera, radiance, paper().imaging, seed++);
+    cv::Mat img = expose(paper().camera, radiance, sim.exposure(), seed++);
     benchmark::DoNotOptimize(img.data);
   }
 }
@@ -60,7 +60,7 @@ void BM_OnlineFrame(benchmark::State& state) {
   for (auto _ : state) {
     const Shot shot = sim.online_shot(seed++);
     sim.renderer().render(sim.scene(shot), &radiance);
-    cv::Mat img = expose(paper().camera, radiance, paper().imaging, shot.seed);
+    cv::Mat img = expose(paper().camera, radiance, sim.exposure(), shot.seed);
     benchmark::DoNotOptimize(img.data);
   }
 }

@@ -170,6 +170,62 @@ TEST(Render, AStraightEdgeIsAntiAliasedToItsAnalyticPosition) {
   EXPECT_LT(rms_gap(e.measured_psf, e.analytic), 0.015);
 }
 
+TEST(Render, ThePsfActsBeforePixelIntegrationSoAnEdgesProfileIsTheSameAtEverySubPixelPhase) {
+  // A vertical edge (no lens distortion) at sub-pixel phases on the
+  // supersampling lattice (so the box coverage is exact). A camera's pixel is
+  // the scene integrated over (pixel box (x) PSF): across the edge every row
+  // must be dark + step * C(u - edge) with C the CDF of box (x) Gaussian,
+  // whatever the phase. A sampled Gaussian applied to the box-integrated
+  // image (the renderer's former PSF, kept here as the contrast) misses this
+  // by 4 % of the step, which moved edge fits by ~0.02 px.
+  const CameraModel cam = CameraModel::paper(160, 120, 962.0, 0.0);
+  const double sigma = 0.7, z = 0.2;
+  RenderOptions with_psf;
+  with_psf.psf_sigma_px = sigma;
+  const Renderer r(cam, with_psf), r_box(cam);
+  Imaging blur_after;  // the former way: expose() blurs the box-integrated image
+  blur_after.psf_sigma_px = sigma;
+  blur_after.read_noise_grey = 0.0;
+  blur_after.shot_noise = false;
+  blur_after.vignetting = 0.0;
+  auto C = [&](double x) {  // CDF of box (x) G at x: the mean of Phi over the box
+    double acc = 0.0;
+    for (int j = 0; j < 200; ++j) acc += 0.5 * std::erfc(-(x - ((j + 0.5) / 200 - 0.5)) / (sigma * std::sqrt(2.0)));
+    return acc / 200;
+  };
+  const int n = RenderOptions{}.supersamples;
+  double worst = 0.0, worst_after = 0.0;
+  for (int j : {0, 5, 11, 17, 23, 29}) {
+    const double edge_u = 80.0 - 0.5 + double(j) / n;  // between lattice columns: exact coverage
+    Scene sc;
+    sc.lighting.ambient = 1.0;
+    sc.planes.push_back(uniform_plane(facing(z), 0.8f));
+    Box box;  // dark box face at depth z - 1 mm, covering x < edge
+    const double zb = z - 0.001, x_edge = (edge_u - cam.cx) / cam.fx * zb;
+    box.cam_from_box.translation() << x_edge, 0.0, zb;
+    box.lo << -0.2, -0.2, 0.0;
+    box.hi << 0.0, 0.2, 0.01;
+    for (float& a : box.albedo) a = 0.2f;
+    sc.boxes.push_back(box);
+    std::vector<float> rad, rad_box;
+    r.render(sc, &rad);
+    r_box.render(sc, &rad_box);
+    cv::Mat after;
+    cv::Mat(cam.height, cam.width, CV_32F, rad_box.data()).copyTo(after);
+    cv::GaussianBlur(after, after, cv::Size(7, 7), sigma, sigma, cv::BORDER_REPLICATE);
+    for (int v = 40; v < 80; v += 13)
+      for (int u = 74; u <= 86; ++u) {
+        const double model = 0.2 + 0.6 * C(u - edge_u);
+        worst = std::max(worst, std::abs(rad[size_t(v * cam.width + u)] - model) / 0.6);
+        worst_after = std::max(worst_after, std::abs(after.at<float>(v, u) - model) / 0.6);
+      }
+  }
+  std::printf("edge profile vs the continuous model, worst of the step: PSF in the render %.4f, after %.4f\n",
+              worst, worst_after);
+  EXPECT_LT(worst, 0.001);      // measured < 1e-4
+  EXPECT_GT(worst_after, 0.02);  // measured 0.04
+}
+
 TEST(Render, MoreSupersamplesResolveEdgesFiner) {
   RenderOptions coarse;
   coarse.supersamples = 13;

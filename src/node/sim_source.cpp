@@ -184,7 +184,7 @@ std::optional<SimFrame> SimSource::frame(double t, std::uint64_t k) {
     f.rendered = true;
     radiance = &fresh;
   }
-  f.grey = sim::expose(sim_.scenario().camera, *radiance, sim_.scenario().imaging, shot.seed);
+  f.grey = sim::expose(sim_.scenario().camera, *radiance, sim_.exposure(), shot.seed);
   return f;
 }
 

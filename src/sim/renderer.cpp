@@ -6,6 +6,8 @@
 #include <random>
 #include <stdexcept>
 
+#include <opencv2/imgproc.hpp>
+
 namespace selfview::sim {
 
 std::shared_ptr<const Texture> make_table_texture(std::uint64_t seed, int size) {
@@ -236,6 +238,36 @@ Renderer::Renderer(const CameraModel& camera, RenderOptions options) : camera_(c
   for (int i = 0; i < fib; ++i)
     lattice_.emplace_back(float((i + 0.5) / fib - 0.5), float(std::fmod((i * double(prev) + 0.5) / fib, 1.0) - 0.5));
   if (options_.tile > 64) throw std::invalid_argument("renderer: tile must be <= 64");
+  if (!(options_.psf_sigma_px >= 0.0) || options_.psf_sigma_px > 5.0)
+    throw std::invalid_argument("renderer: psf_sigma_px must be in [0, 5], got " +
+                                std::to_string(options_.psf_sigma_px));
+  if (options_.psf_sigma_px > 0.0) {
+    const double sg = options_.psf_sigma_px;
+    psf_radius_ = int(std::ceil(3.0 * sg + 1.0));
+    const int R = psf_radius_;
+    auto Phi = [&](double x) { return 0.5 * std::erfc(-x / (sg * std::sqrt(2.0))); };
+    // (box (x) G)(x) = Phi(x + 1/2) - Phi(x - 1/2).
+    const int n = 2 * (R + 1) * kPsfTableRes + 1;
+    psf_point_.resize(size_t(n));
+    for (int i = 0; i < n; ++i) {
+      const double x = -(R + 1) + double(i) / kPsfTableRes;
+      psf_point_[size_t(i)] = float(Phi(x + 0.5) - Phi(x - 0.5));
+    }
+    // k2(d) = integral over the source pixel's box of (box (x) G)(d - x).
+    psf_uniform_.assign(size_t(2 * R + 1), 0.0f);
+    const int q = 400;
+    double total = 0.0;
+    for (int d = -R; d <= R; ++d) {
+      double acc = 0.0;
+      for (int j = 0; j < q; ++j) {
+        const double x = (j + 0.5) / q - 0.5;
+        acc += Phi(d - x + 0.5) - Phi(d - x - 0.5);
+      }
+      psf_uniform_[size_t(d + R)] = float(acc / q);
+      total += acc / q;
+    }
+    for (float& k : psf_uniform_) k = float(k / total);
+  }
   ray_x_.resize(size_t(camera_.width) * size_t(camera_.height));
   ray_y_.resize(ray_x_.size());
   for (int v = 0; v < camera_.height; ++v)
@@ -245,6 +277,14 @@ Renderer::Renderer(const CameraModel& camera, RenderOptions options) : camera_(c
       ray_x_[k] = float(ray.x());
       ray_y_[k] = float(ray.y());
     }
+}
+
+float Renderer::psf_point(float x) const {
+  const float f = (x + float(psf_radius_ + 1)) * float(kPsfTableRes);
+  if (!(f >= 0.0f) || f >= float(psf_point_.size() - 1)) return 0.0f;
+  const int i = int(f);
+  const float a = f - float(i);
+  return (1.0f - a) * psf_point_[size_t(i)] + a * psf_point_[size_t(i + 1)];
 }
 
 std::vector<double> Renderer::cast(const Scene& scene, const std::vector<Eigen::Vector3d>& directions) const {
@@ -348,7 +388,15 @@ void Renderer::render(const Scene& scene, std::vector<float>* radiance, RenderSt
     }
   }
 
-  // Supersample the pixels that straddle an edge.
+  // Supersample the pixels that straddle an edge. With a PSF, each
+  // supersample's difference from its pixel's mean is spread through the
+  // PSF from where it lies (`spread`); the means go through the uniform
+  // pixel's kernel below.
+  const bool psf = options_.psf_sigma_px > 0.0;
+  const int R = psf_radius_, K = 2 * R + 1;
+  std::vector<float> spread(psf ? size_t(W) * size_t(H) : 0, 0.0f);
+  std::vector<float> samples(lattice_.size());
+  std::vector<float> wx(lattice_.size() * size_t(K)), wy(lattice_.size() * size_t(K));
   int count = 0;
   const float fx = float(camera_.fx), fy = float(camera_.fy), cx = float(camera_.cx), cy = float(camera_.cy);
   const float kdu = float(camera_.kdu);
@@ -362,12 +410,55 @@ void Renderer::render(const Scene& scene, std::vector<float>* radiance, RenderSt
       ++count;
       const std::uint64_t m = mask[size_t(v / T) * tw + size_t(u / T)];
       float sum = 0.0f;
-      for (const Eigen::Vector2f& o : lattice_) {
+      for (size_t i = 0; i < lattice_.size(); ++i) {
+        const Eigen::Vector2f& o = lattice_[i];
         const float xd = (u + o.x() - cx) / fx, yd = (v + o.y() - cy) / fy;
         const float s = 1.0f + kdu * (xd * xd + yd * yd);
-        sum += trace(pr, Eigen::Vector3f(xd * s, yd * s, 1.0f), m).radiance;
+        samples[i] = trace(pr, Eigen::Vector3f(xd * s, yd * s, 1.0f), m).radiance;
+        sum += samples[i];
       }
-      (*radiance)[k] = sum / float(lattice_.size());
+      const float mean = sum / float(lattice_.size());
+      (*radiance)[k] = mean;
+      if (!psf) continue;
+      // spread(u + a, v + b) += sum_i (r_i - mean) / N * w(a - o_i.x) w(b - o_i.y).
+      const float inv_n = 1.0f / float(lattice_.size());
+      bool uniform = true;
+      for (size_t i = 0; i < lattice_.size(); ++i) {
+        const float dr = (samples[i] - mean) * inv_n;
+        uniform = uniform && dr == 0.0f;
+        for (int a = 0; a < K; ++a) {
+          wx[i * size_t(K) + size_t(a)] = dr * psf_point(float(a - R) - lattice_[i].x());
+          wy[i * size_t(K) + size_t(a)] = psf_point(float(a - R) - lattice_[i].y());
+        }
+      }
+      if (uniform) continue;
+      for (int b = 0; b < K; ++b) {
+        const int y = v + b - R;
+        if (y < 0 || y >= H) continue;
+        float row[64] = {};
+        for (size_t i = 0; i < lattice_.size(); ++i) {
+          const float wb = wy[i * size_t(K) + size_t(b)];
+          const float* w = &wx[i * size_t(K)];
+          for (int a = 0; a < K; ++a) row[a] += wb * w[a];
+        }
+        float* out = &spread[size_t(y) * W];
+        for (int a = 0; a < K; ++a) {
+          const int x = u + a - R;
+          if (x >= 0 && x < W) out[x] += row[a];
+        }
+      }
+    }
+  }
+  if (psf) {
+    cv::Mat mean_img(H, W, CV_32F, radiance->data());
+    const cv::Mat kernel(K, 1, CV_32F, const_cast<float*>(psf_uniform_.data()));
+    cv::Mat blurred;
+    cv::sepFilter2D(mean_img, blurred, CV_32F, kernel, kernel, cv::Point(-1, -1), 0.0, cv::BORDER_REPLICATE);
+    const float* sp = spread.data();
+    for (int v = 0; v < H; ++v) {
+      const float* bl = blurred.ptr<float>(v);
+      float* out = &(*radiance)[size_t(v) * W];
+      for (int u = 0; u < W; ++u) out[u] = bl[u] + sp[size_t(v) * W + u];
     }
   }
   if (stats) stats->supersampled_pixels = count;

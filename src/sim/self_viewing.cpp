@@ -19,7 +19,16 @@ const char* to_string(ShotKind k) {
 
 SelfViewSimulator::SelfViewSimulator(const Scenario& scenario, RenderOptions options)
     : scenario_(scenario),
-      renderer_(scenario.camera, options),
+      renderer_(scenario.camera,
+                [&] {
+                  options.psf_sigma_px = scenario.imaging.psf_sigma_px;
+                  return options;
+                }()),
+      exposure_([&] {
+        Imaging im = scenario.imaging;
+        im.psf_sigma_px = 0.0;  // applied by the renderer
+        return im;
+      }()),
       table_texture_(make_table_texture(scenario.seed ^ 0x7ab1eULL)) {}
 
 Eigen::Vector3d SelfViewSimulator::plate_centre() const {
@@ -235,7 +244,7 @@ Frame SelfViewSimulator::render(const Shot& shot, RenderStats* stats) const {
   Frame f;
   std::vector<float> radiance;
   renderer_.render(scene(shot), &radiance, stats);
-  f.image = expose(scenario_.camera, radiance, scenario_.imaging, shot.seed);
+  f.image = expose(scenario_.camera, radiance, exposure_, shot.seed);
   f.truth = truth(shot);
   return f;
 }

@@ -90,6 +90,16 @@ struct RenderOptions {
   /// Coarse-pass tile size in pixels: a primitive must cover at least one
   /// coarse sample within a tile's 3x3 neighbourhood to be tested there.
   int tile = 8;
+  /// Optical blur (Gaussian PSF, standard deviation in pixels) applied in the
+  /// render, before pixel integration as in a camera: each pixel is the scene
+  /// integrated over (pixel box (x) PSF). Uniform pixels are spread by that
+  /// kernel integrated over their own box; the supersamples of a pixel that
+  /// straddles an edge are spread one by one, so an edge's blurred profile is
+  /// the same wherever it falls within a pixel. (Blurring the box-integrated
+  /// image with a sampled Gaussian instead makes the profile depend on that
+  /// sub-pixel phase: ~0.02 px of edge-location bias along an edge aligned
+  /// with the pixel grid.) 0: none, the box-integrated radiance.
+  double psf_sigma_px = 0.0;
 };
 
 struct RenderStats {
@@ -118,6 +128,13 @@ class Renderer {
   Eigen::Vector3f ray(size_t k) const { return {ray_x_[k], ray_y_[k], 1.0f}; }
   std::vector<float> ray_x_, ray_y_;  // per pixel, as separate arrays for the vectorised loops
   std::vector<Eigen::Vector2f> lattice_;
+  // The PSF (psf_sigma_px > 0): radius in pixels; the 1D kernel of a uniform
+  // pixel, k2(d) = (box (x) box (x) G)(d), d = -R..R; and (box (x) G)(x)
+  // tabulated every 1/kPsfTableRes px over [-R - 0.5, R + 0.5] for the supersamples.
+  int psf_radius_ = 0;
+  std::vector<float> psf_uniform_, psf_point_;
+  static constexpr int kPsfTableRes = 256;
+  float psf_point(float x) const;
 };
 
 }  // namespace selfview::sim

@@ -70,10 +70,15 @@ struct Frame {
 
 class SelfViewSimulator {
  public:
+  /// The renderer applies the scenario's optical blur (options.psf_sigma_px
+  /// is set from scenario.imaging); exposure() is what is left for expose().
   explicit SelfViewSimulator(const Scenario& scenario, RenderOptions options = {});
 
   const Scenario& scenario() const { return scenario_; }
   const Renderer& renderer() const { return renderer_; }
+  /// The scenario's imaging effects without the PSF, which renderer() has
+  /// already applied: expose(camera, radiance, exposure(), seed).
+  const Imaging& exposure() const { return exposure_; }
 
   /// (a) The PCC shot: the fingertips pressed on the plate with the TCP
   /// `tcp_offset_m` from the plate centre and the gripper turned by `angle`
@@ -107,6 +112,7 @@ class SelfViewSimulator {
 
   Scenario scenario_;
   Renderer renderer_;
+  Imaging exposure_;
   std::shared_ptr<const Texture> table_texture_;
 };
 
