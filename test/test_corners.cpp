@@ -87,7 +87,7 @@ TEST(Corners, OnlineFramesAccuracyRegressionGuard) {
   const Errors exact = measure(true, false, 12, 21);
   EXPECT_EQ(exact.false_visible, 0);
   EXPECT_EQ(exact.missed, 0);
-  EXPECT_LT(exact.rms(), 0.055);  // the target 0.05: 0.041-0.046 px depending on the frames
+  EXPECT_LT(exact.rms(), 0.055);  // the target 0.05: 0.051 on these 12 frames, 0.043-0.045 px over 40
   EXPECT_LT(exact.worst, 0.5);    // the limit holds on on-line frames
   // A prediction tens of pixels off is recovered by the widening search.
   const Errors stale = measure(true, true, 12, 21);
@@ -103,7 +103,7 @@ TEST(Corners, PccFramesAccuracyRegressionGuard) {
   const Errors exact = measure(false, false, 12, 22);
   EXPECT_EQ(exact.false_visible, 0);
   EXPECT_GE(exact.n, 60);         // of 72
-  EXPECT_LT(exact.rms(), 0.065);  // 0.059 on these 12 frames, 0.049-0.053 px over 40; the target is 0.05
+  EXPECT_LT(exact.rms(), 0.055);  // 0.046 on these 12 frames, 0.046-0.047 px over 40; the target is 0.05
   EXPECT_LT(exact.worst, 0.5);    // the limit
 }
 

@@ -2,9 +2,12 @@
 // corresponding subpixel image coordinates we get from intersecting the
 // adjacent edges"). For each named corner of the gripper model, from a
 // predicted cam_from_gripper: scan across the two adjacent straight edges
-// near their predicted image lines, locate each edge to sub-pixel precision,
-// fit a line to each robustly in undistorted coordinates (where a 3D line is
-// exactly straight), intersect, and distort the intersection back. A corner
+// near their predicted image lines, locate each edge crossing to sub-pixel
+// precision (a blurred-step fit to the raw pixels of the column or row
+// through the scan position), fit a line to each edge robustly in
+// undistorted coordinates (where a 3D line is exactly straight; least median
+// of squares start, then median-band passes), intersect, and distort the
+// intersection back. A corner
 // is reported visible only when the evidence is honest; no corner is invented.
 //
 // Cost grows with the search region, not the image: only scan lines around
@@ -68,6 +71,12 @@ struct CornerOptions {
   /// of it stays below this fraction of its peak (a clean step, nothing else
   /// within reach of the centroid). 1 or more: off.
   double max_flank_ratio = 0.25;
+  /// Locate each edge crossing by a least-squares fit of a blurred step to
+  /// the raw pixel column (or row) through the scan position, rather than by
+  /// the gradient centroid of interpolated samples across the edge. The fit
+  /// is free of the centroid's pixel-phase bias, which does not average out
+  /// along an edge aligned with the pixel grid (the fingertips' front edges).
+  bool step_fit = true;
   /// A corner whose predicted standard deviation (CornerQuality::std_px)
   /// exceeds this is not reported: the evidence is too thin to be honest.
   double max_std_px = 0.15;
