@@ -52,17 +52,23 @@ class HandEyeError : public std::runtime_error {
 /// effects: each corner's covariance is the extractor's own prediction from
 /// its two edge fits (CornerQuality::covariance_px2) scaled by
 /// kPccCornerCovScale^2. The scale is measured about each corner's own mean
-/// error: every corner also has a steady offset of its own (0.025 px rms per
-/// coordinate over the six, up to 0.06 px for an outer corner: shading and
-/// the third box edge next to it), which is not white noise. Modelled as
+/// error: every corner also has a steady offset of its own (0.012 px rms per
+/// coordinate over the six since the step-fit extractor; 0.025 px with the
+/// centroid one), which is not white noise. Modelled as
 /// independent white noise (kPccCornerBiasPx > 0) it over-predicts the
 /// rotation by 20-25 % (the offsets mostly shift the gripper, they hardly
 /// turn it), so it is left out (0) and its effect shows as the TCP's mean
 /// error in `selfview evaluate --mode offline`. Measured by `selfview
 /// evaluate config/scenarios/paper.yaml --mode offline --trials 300 --seed 7`
 /// ("corner_noise": cov_scale, bias_px), a seed the README's figures do not
-/// use. Remeasure when the extractor changes.
-constexpr double kPccCornerCovScale = 1.19;
+/// use. Remeasure when the extractor changes. Since the step-fit extractor
+/// (whose per-point scatter, and so its own prediction, shrank more than the
+/// corners' error did) it measures 1.32-1.34 (150 trials, seeds 7 and 1995;
+/// 1.19 with the centroid extractor). The single-image sequential TCP x
+/// wants more (1.25 of the predicted at 1.27, seed 7, 300 trials), its TCP y
+/// and rotations less (0.90-0.97): the corners' steady offsets again, which
+/// the white-noise model cannot carry. 1.30 keeps every ratio within 0.8-1.25.
+constexpr double kPccCornerCovScale = 1.30;
 constexpr double kPccCornerBiasPx = 0.0;
 
 struct HandEyeOptions {
