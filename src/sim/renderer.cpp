@@ -246,13 +246,16 @@ Renderer::Renderer(const CameraModel& camera, RenderOptions options) : camera_(c
     psf_radius_ = int(std::ceil(3.0 * sg + 1.0));
     const int R = psf_radius_;
     auto Phi = [&](double x) { return 0.5 * std::erfc(-x / (sg * std::sqrt(2.0))); };
-    // (box (x) G)(x) = Phi(x + 1/2) - Phi(x - 1/2).
-    const int n = 2 * (R + 1) * kPsfTableRes + 1;
-    psf_point_.resize(size_t(n));
-    for (int i = 0; i < n; ++i) {
-      const double x = -(R + 1) + double(i) / kPsfTableRes;
-      psf_point_[size_t(i)] = float(Phi(x + 0.5) - Phi(x - 0.5));
-    }
+    // (box (x) G)(x) = Phi(x + 1/2) - Phi(x - 1/2), at each lattice sample's offsets.
+    const int K = 2 * R + 1;
+    psf_splat_.assign(lattice_.size() * size_t(K * K), 0.0f);
+    for (size_t i = 0; i < lattice_.size(); ++i)
+      for (int b = 0; b < K; ++b)
+        for (int a = 0; a < K; ++a) {
+          const double x = a - R - lattice_[i].x(), y = b - R - lattice_[i].y();
+          psf_splat_[i * size_t(K * K) + size_t(b * K + a)] =
+              float((Phi(x + 0.5) - Phi(x - 0.5)) * (Phi(y + 0.5) - Phi(y - 0.5)));
+        }
     // k2(d) = integral over the source pixel's box of (box (x) G)(d - x).
     psf_uniform_.assign(size_t(2 * R + 1), 0.0f);
     const int q = 400;
@@ -277,14 +280,6 @@ Renderer::Renderer(const CameraModel& camera, RenderOptions options) : camera_(c
       ray_x_[k] = float(ray.x());
       ray_y_[k] = float(ray.y());
     }
-}
-
-float Renderer::psf_point(float x) const {
-  const float f = (x + float(psf_radius_ + 1)) * float(kPsfTableRes);
-  if (!(f >= 0.0f) || f >= float(psf_point_.size() - 1)) return 0.0f;
-  const int i = int(f);
-  const float a = f - float(i);
-  return (1.0f - a) * psf_point_[size_t(i)] + a * psf_point_[size_t(i + 1)];
 }
 
 std::vector<double> Renderer::cast(const Scene& scene, const std::vector<Eigen::Vector3d>& directions) const {
@@ -395,8 +390,7 @@ void Renderer::render(const Scene& scene, std::vector<float>* radiance, RenderSt
   const bool psf = options_.psf_sigma_px > 0.0;
   const int R = psf_radius_, K = 2 * R + 1;
   std::vector<float> spread(psf ? size_t(W) * size_t(H) : 0, 0.0f);
-  std::vector<float> samples(lattice_.size());
-  std::vector<float> wx(lattice_.size() * size_t(K)), wy(lattice_.size() * size_t(K));
+  std::vector<float> samples(lattice_.size()), patch(size_t(K) * size_t(K));
   int count = 0;
   const float fx = float(camera_.fx), fy = float(camera_.fy), cx = float(camera_.cx), cy = float(camera_.cy);
   const float kdu = float(camera_.kdu);
@@ -420,31 +414,23 @@ void Renderer::render(const Scene& scene, std::vector<float>* radiance, RenderSt
       const float mean = sum / float(lattice_.size());
       (*radiance)[k] = mean;
       if (!psf) continue;
-      // spread(u + a, v + b) += sum_i (r_i - mean) / N * w(a - o_i.x) w(b - o_i.y).
+      // spread(u + a - R, v + b - R) += sum_i (r_i - mean) / N * splat_i(a, b).
       const float inv_n = 1.0f / float(lattice_.size());
-      bool uniform = true;
+      std::fill(patch.begin(), patch.end(), 0.0f);
+      const size_t KK = size_t(K) * size_t(K);
       for (size_t i = 0; i < lattice_.size(); ++i) {
         const float dr = (samples[i] - mean) * inv_n;
-        uniform = uniform && dr == 0.0f;
-        for (int a = 0; a < K; ++a) {
-          wx[i * size_t(K) + size_t(a)] = dr * psf_point(float(a - R) - lattice_[i].x());
-          wy[i * size_t(K) + size_t(a)] = psf_point(float(a - R) - lattice_[i].y());
-        }
+        if (dr == 0.0f) continue;
+        const float* w = &psf_splat_[i * KK];
+        for (size_t j = 0; j < KK; ++j) patch[j] += dr * w[j];
       }
-      if (uniform) continue;
       for (int b = 0; b < K; ++b) {
         const int y = v + b - R;
         if (y < 0 || y >= H) continue;
-        float row[64] = {};
-        for (size_t i = 0; i < lattice_.size(); ++i) {
-          const float wb = wy[i * size_t(K) + size_t(b)];
-          const float* w = &wx[i * size_t(K)];
-          for (int a = 0; a < K; ++a) row[a] += wb * w[a];
-        }
         float* out = &spread[size_t(y) * W];
         for (int a = 0; a < K; ++a) {
           const int x = u + a - R;
-          if (x >= 0 && x < W) out[x] += row[a];
+          if (x >= 0 && x < W) out[x] += patch[size_t(b * K + a)];
         }
       }
     }

@@ -132,9 +132,11 @@ class Renderer {
   // pixel, k2(d) = (box (x) box (x) G)(d), d = -R..R; and (box (x) G)(x)
   // tabulated every 1/kPsfTableRes px over [-R - 0.5, R + 0.5] for the supersamples.
   int psf_radius_ = 0;
-  std::vector<float> psf_uniform_, psf_point_;
-  static constexpr int kPsfTableRes = 256;
-  float psf_point(float x) const;
+  std::vector<float> psf_uniform_;
+  /// Per lattice sample i, its (2R+1)^2 weights (row-major, rows b, columns
+  /// a): (box (x) G)(a - R - o_i.x) (box (x) G)(b - R - o_i.y). The lattice is
+  /// the same in every pixel, so these are constants.
+  std::vector<float> psf_splat_;
 };
 
 }  // namespace selfview::sim
