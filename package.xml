@@ -10,20 +10,34 @@
   <maintainer email="selfview@example.org">selfview developers</maintainer>
   <license>BSD-3-Clause</license>
 
-  <buildtool_depend>catkin</buildtool_depend>
+  <!-- Every dependency, each once, under its rosdep key. scripts/rosdep.yaml maps
+       each key to its Debian bookworm package(s); scripts/lib.sh installs from that,
+       and scripts/check-deps fails when the code uses a package not declared here. -->
 
-  <depend>roscpp</depend>
+  <!-- Build tools: the compiler, CMake and catkin; ccache when found. -->
+  <buildtool_depend>catkin</buildtool_depend>
+  <buildtool_depend>cmake</buildtool_depend>
+  <buildtool_depend>build-essential</buildtool_depend>
+  <buildtool_depend>ccache</buildtool_depend>
+
+  <!-- The ROS-free core: headers of these are included by the installed headers. -->
   <depend>eigen</depend>
   <depend>yaml-cpp</depend>
   <depend>libopencv-dev</depend>
-  <build_depend>nlohmann-json-dev</build_depend>
+  <depend>libvisp-dev</depend>
+  <depend>libceres-dev</depend>
+  <depend>nlohmann-json-dev</depend>
+  <depend>libv4l-dev</depend>
   <build_depend>cli11</build_depend>
 
-  <!-- the node (issue 7) -->
+  <!-- The node. -->
+  <depend>roscpp</depend>
+  <depend>boost</depend>
   <depend>tf2</depend>
   <depend>tf2_ros</depend>
   <depend>tf2_eigen</depend>
   <depend>tf2_geometry_msgs</depend>
+  <depend>tf2_msgs</depend>
   <depend>geometry_msgs</depend>
   <depend>sensor_msgs</depend>
   <depend>diagnostic_msgs</depend>
@@ -34,13 +48,25 @@
   <depend>dynamic_reconfigure</depend>
   <depend>nodelet</depend>
   <depend>pluginlib</depend>
-  <depend>libv4l-dev</depend>
-  <exec_depend>robot_state_publisher</exec_depend>
+
+  <!-- What the launch files and scripts run. -->
+  <exec_depend>python3</exec_depend>
   <exec_depend>rospy</exec_depend>
+  <exec_depend>roslaunch</exec_depend>
+  <exec_depend>rosbash</exec_depend>
+  <exec_depend>robot_state_publisher</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
 
+  <!-- Tests and benchmarks (opencv-doc: real chessboard photographs). -->
   <test_depend>gtest</test_depend>
   <test_depend>rostest</test_depend>
+  <test_depend>python3-rospkg</test_depend>
+  <test_depend>benchmark</test_depend>
+  <test_depend>opencv-doc</test_depend>
+  <test_depend>shfmt</test_depend>
+
   <export>
     <nodelet plugin="${prefix}/nodelet_plugins.xml"/>
   </export>

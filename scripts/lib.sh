@@ -9,20 +9,48 @@ export PATH="/usr/bin:/bin:/usr/sbin:/sbin:${PATH}"
 export CCACHE_BASEDIR="${CCACHE_BASEDIR:-$SELFVIEW_ROOT}"
 JOBS=$(nproc 2>/dev/null || echo 2)
 
-# What the ROS-free core, its tests and benchmarks need.
-SELFVIEW_DEBS_CORE=(cmake make g++ pkg-config libeigen3-dev libyaml-cpp-dev nlohmann-json3-dev
-  libcli11-dev libgtest-dev libgmock-dev libbenchmark-dev libopencv-dev ccache
-  libvisp-dev libceres-dev libv4l-dev opencv-doc)
-# What the catkin build of the package needs on top.
-SELFVIEW_DEBS_ROS=(catkin ros-core-dev python3-rostest librostest-dev python3-catkin-pkg
-  python3-empy
-  # the node (issue 7)
-  libtf2-ros-dev libtf2-eigen-dev libtf2-geometry-msgs-dev libtf2-msgs-dev python3-tf2-ros
-  libgeometry-msgs-dev libsensor-msgs-dev libdiagnostic-msgs-dev libstd-srvs-dev
-  libcv-bridge-dev libimage-transport-dev libdiagnostic-updater-dev python3-dynamic-reconfigure
-  libdynamic-reconfigure-config-init-mutex-dev libnodelet-dev libnodeletlib-dev libnodeletlib-tools
-  pluginlib-dev ros-robot-state-publisher liburdf-dev python3-matplotlib python3-numpy python3-yaml
-  python3-rospkg)
+# The Debian packages come from package.xml, through scripts/rosdep.yaml (one
+# rosdep key a line: "key: {debian: [pkg, ...]}"); there is no second list.
+SELFVIEW_PACKAGE_XML="$SELFVIEW_ROOT/package.xml"
+SELFVIEW_ROSDEP_MAP="$SELFVIEW_ROOT/scripts/rosdep.yaml"
+
+# selfview_keys [KIND...]: the rosdep keys package.xml declares, one a line;
+# KIND is depend, build_depend, buildtool_depend, exec_depend, test_depend, ...
+# (all kinds when none is given). Comments are dropped first.
+selfview_keys() {
+  local tags="${*:-[a-z_]*depend}"
+  tags=${tags// /|}
+  perl -0pe 's/<!--.*?-->//gs' "$SELFVIEW_PACKAGE_XML" |
+    grep -oE "<(${tags})>[^<]+</" | sed -E 's/^<[^>]+>//; s/<\/$//; s/^[[:space:]]+//; s/[[:space:]]+$//' | sort -u
+}
+
+# selfview_debs_for KEY: the Debian packages scripts/rosdep.yaml maps KEY to;
+# fails, naming the key, when it maps none.
+selfview_debs_for() {
+  local line
+  line=$(grep -E "^$1:[[:space:]]" "$SELFVIEW_ROSDEP_MAP" || true)
+  if [ -z "$line" ] || ! [[ $line =~ debian:[[:space:]]*\[([^]]+)\] ]]; then
+    printf '[selfview] package.xml declares the rosdep key "%s", which %s maps to no Debian package\n' \
+      "$1" "${SELFVIEW_ROSDEP_MAP#"$SELFVIEW_ROOT"/}" >&2
+    return 1
+  fi
+  echo "${BASH_REMATCH[1]}" | tr -d ' ' | tr ',' '\n'
+}
+
+# selfview_debs [KIND...]: every Debian package of the keys of those kinds.
+selfview_debs() {
+  local keys key
+  keys=$(selfview_keys "$@")
+  for key in $keys; do selfview_debs_for "$key" || return 1; done | sort -u
+}
+
+# ensure_selfview_debs: install what package.xml declares (all kinds).
+ensure_selfview_debs() {
+  local debs
+  debs=$(selfview_debs) || exit 1
+  # shellcheck disable=SC2086
+  ensure_debs $debs
+}
 
 log() { printf '[selfview] %s\n' "$*" >&2; }
 
@@ -76,7 +104,7 @@ build_catkin() {
 }
 
 # ros_loopback: ROS on loopback with a free port (ROS_MASTER_URI, ROS_IP), the
-# catkin workspace's environment, ROS logs under build/ros_home. Issue 7.
+# catkin workspace's environment, ROS logs under build/ros_home.
 free_port() {
   /usr/bin/python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])'
 }
