@@ -4,7 +4,7 @@ find_path(SELFVIEW_LIBV4L2_INCLUDE libv4l2.h)
 if(NOT SELFVIEW_LIBV4L2 OR NOT SELFVIEW_LIBV4L2_INCLUDE)
   message(FATAL_ERROR "selfview: libv4l2 not found (install libv4l-dev)")
 endif()
-add_library(selfview_v4l2 src/v4l2/grabber.cpp src/v4l2/libv4l2_device.cpp)
+add_library(selfview_v4l2 src/v4l2/grabber.cpp src/v4l2/capture.cpp src/v4l2/libv4l2_device.cpp)
 target_include_directories(selfview_v4l2 PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
 target_include_directories(selfview_v4l2 SYSTEM PRIVATE ${SELFVIEW_LIBV4L2_INCLUDE})

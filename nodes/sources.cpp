@@ -6,6 +6,7 @@
 #include <sensor_msgs/image_encodings.h>
 
 #include "selfview/ros/conversions.h"
+#include "selfview/v4l2/capture.h"
 
 namespace selfview {
 
@@ -13,46 +14,27 @@ namespace {
 
 class V4l2Source final : public FrameSource {
  public:
-  explicit V4l2Source(v4l2::GrabberOptions opt) : grabber_(v4l2::make_libv4l2_device(), std::move(opt)) {
-    grabber_.open();  // a missing device or format is fatal at start, with what the device offers
-  }
+  V4l2Source(std::shared_ptr<v4l2::Device> device, v4l2::GrabberOptions opt, std::function<void(const std::string&)> on_fatal)
+      : capture_(std::move(device), std::move(opt)),  // a missing device or format is fatal at start
+        on_fatal_(std::move(on_fatal)) {}
   ~V4l2Source() override { stop(); }
   void start(Callback cb) override {
-    running_ = true;
-    thread_ = std::thread([this, cb] {
-      while (running_ && ros::ok()) {
-        v4l2::GrabbedFrame f;
-        v4l2::GrabStatus s;
-        try {
-          s = grabber_.grab(f);
-        } catch (const std::exception& e) {
-          ROS_ERROR_THROTTLE(5.0, "selfview: v4l2: %s", e.what());
-          std::this_thread::sleep_for(std::chrono::milliseconds(200));
-          continue;
-        }
-        if (s == v4l2::GrabStatus::kFrame) {
-          cb(SourceFrame{f.grey, ros::Time(f.stamp_s), false});
-        } else if (s == v4l2::GrabStatus::kDisconnected) {
-          ROS_WARN_THROTTLE(2.0, "selfview: v4l2 %s lost, reconnecting (back-off %.2f s): %s",
-                            grabber_.options().device.c_str(), grabber_.backoff_s(), grabber_.last_error().c_str());
-        }
-      }
-    });
+    v4l2::CaptureCallbacks c;
+    c.frame = [cb](const v4l2::GrabbedFrame& f) { cb(SourceFrame{f.grey, ros::Time(f.stamp_s), false}); };
+    c.trouble = [](const std::string& m) { ROS_WARN_THROTTLE(2.0, "selfview: %s", m.c_str()); };
+    c.fatal = on_fatal_;
+    capture_.start(std::move(c));
   }
-  void stop() override {
-    running_ = false;
-    if (thread_.joinable()) thread_.join();
-  }
+  void stop() override { capture_.stop(); }
   std::string describe() const override {
-    const auto& o = grabber_.options();
+    const auto& o = capture_.options();
     return "v4l2 " + o.device + " " + v4l2::to_string(o.pixel_format) + " " + std::to_string(o.width) + "x" +
            std::to_string(o.height);
   }
 
  private:
-  v4l2::Grabber grabber_;
-  std::atomic<bool> running_{false};
-  std::thread thread_;
+  v4l2::Capture capture_;
+  std::function<void(const std::string&)> on_fatal_;
 };
 
 class TopicSource final : public FrameSource {
@@ -156,7 +138,13 @@ class SimFrameSource final : public FrameSource {
 }  // namespace
 
 std::unique_ptr<FrameSource> make_v4l2_source(const v4l2::GrabberOptions& opt) {
-  return std::make_unique<V4l2Source>(opt);
+  return make_v4l2_source(opt, v4l2::make_libv4l2_device(), [](const std::string& m) {
+    ROS_ERROR_THROTTLE(5.0, "selfview: v4l2: %s", m.c_str());
+  });
+}
+std::unique_ptr<FrameSource> make_v4l2_source(const v4l2::GrabberOptions& opt, std::shared_ptr<v4l2::Device> device,
+                                              std::function<void(const std::string&)> on_fatal) {
+  return std::make_unique<V4l2Source>(std::move(device), opt, std::move(on_fatal));
 }
 std::unique_ptr<FrameSource> make_topic_source(ros::NodeHandle nh, const std::string& topic,
                                                const std::string& transport) {

@@ -41,6 +41,10 @@ class FrameSource {
 
 /// `v4l2`: the grabber on its own thread; reconnects on its own.
 std::unique_ptr<FrameSource> make_v4l2_source(const v4l2::GrabberOptions& opt);
+/// The same on any Device (tests: a fake at the ioctl boundary); `on_fatal` gets the
+/// message of an error reconnecting cannot cure, from the capture thread, once.
+std::unique_ptr<FrameSource> make_v4l2_source(const v4l2::GrabberOptions& opt, std::shared_ptr<v4l2::Device> device,
+                                              std::function<void(const std::string&)> on_fatal);
 /// `topic`: image_transport subscription to `topic` (mono8 or convertible).
 std::unique_ptr<FrameSource> make_topic_source(ros::NodeHandle nh, const std::string& topic,
                                                const std::string& transport);
