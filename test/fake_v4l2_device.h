@@ -1,12 +1,15 @@
 // A fake V4L2 capture device at the ioctl boundary (no kernel device): the
 // formats it offers, an mmap ring of real memory, a queue of frames the test
-// pushes, EINTR injection, and unplug / replug.
+// pushes, EINTR injection, unplug / replug (as another camera too), errno
+// injection on poll, DQBUF and QBUF, a stalled stream, and the count of
+// buffers dequeued and given back.
 #pragma once
 
 #include <fcntl.h>
 #include <linux/videodev2.h>
 #include <poll.h>
 #include <sys/mman.h>
+#include <time.h>
 
 #include <algorithm>
 #include <cerrno>
@@ -14,6 +17,9 @@
 #include <cstring>
 #include <deque>
 #include <map>
+#include <optional>
+#include <set>
+#include <string>
 #include <mutex>
 #include <thread>
 #include <vector>
@@ -21,6 +27,14 @@
 #include "selfview/v4l2/device.h"
 
 namespace selfview::v4l2::testing {
+
+constexpr std::uint32_t kW = 64, kH = 48;
+
+inline timeval monotonic_now() {
+  timespec t{};
+  clock_gettime(CLOCK_MONOTONIC, &t);
+  return timeval{t.tv_sec, t.tv_nsec / 1000};
+}
 
 struct FakeFormat {
   std::uint32_t fourcc = V4L2_PIX_FMT_GREY;
@@ -32,7 +46,30 @@ struct FakeFrame {
   std::vector<std::uint8_t> bytes;
   timeval timestamp{};  ///< monotonic
   bool error = false;   ///< V4L2_BUF_FLAG_ERROR
+  std::optional<std::uint32_t> bytesused;  ///< what DQBUF reports instead of bytes.size()
 };
+
+/// A kW x kH GREY frame whose every pixel encodes `tag` plus its position (so content and stride errors show).
+inline std::uint8_t expected_pixel(int tag, int x, int y) { return static_cast<std::uint8_t>((tag * 7 + x + 3 * y) & 0xff); }
+inline FakeFrame grey_frame(int tag, std::uint32_t bpl = kW) {
+  FakeFrame f;
+  f.bytes.assign(static_cast<size_t>(bpl) * kH, 0xEE);
+  for (std::uint32_t y = 0; y < kH; ++y)
+    for (std::uint32_t x = 0; x < kW; ++x)
+      f.bytes[y * bpl + x] = expected_pixel(tag, static_cast<int>(x), static_cast<int>(y));
+  f.timestamp = monotonic_now();
+  return f;
+}
+
+enum class FakeCall { kPoll, kDqbuf, kQbuf };
+inline const char* to_string(FakeCall c) {
+  switch (c) {
+    case FakeCall::kPoll: return "poll";
+    case FakeCall::kDqbuf: return "DQBUF";
+    case FakeCall::kQbuf: return "QBUF";
+  }
+  return "?";
+}
 
 class FakeV4l2Device final : public Device {
  public:
@@ -51,6 +88,56 @@ class FakeV4l2Device final : public Device {
     std::lock_guard<std::mutex> l(m_);
     present_ = true;
   }
+  /// What VIDIOC_QUERYCAP reports from now on (a replug of another camera).
+  void set_identity(std::string card, std::string bus_info) {
+    std::lock_guard<std::mutex> l(m_);
+    card_ = std::move(card);
+    bus_info_ = std::move(bus_info);
+  }
+  /// The next `times` calls of `call` fail with `err`; times < 0: every call until clear_faults().
+  /// QBUF faults hit only the re-queue of a dequeued buffer, not the ring's first QBUFs.
+  void inject(FakeCall call, int err, int times = 1) {
+    std::lock_guard<std::mutex> l(m_);
+    faults_[call] = Fault{err, times};
+  }
+  void clear_faults() {
+    std::lock_guard<std::mutex> l(m_);
+    faults_.clear();
+  }
+  /// Injected faults that have fired, and when the last one did.
+  int faults_fired() const {
+    std::lock_guard<std::mutex> l(m_);
+    return faults_fired_;
+  }
+  std::chrono::steady_clock::time_point last_fault_time() const {
+    std::lock_guard<std::mutex> l(m_);
+    return last_fault_time_;
+  }
+  /// The stream delivers nothing until `until` (poll times out, DQBUF gives EAGAIN); with
+  /// cured_by_reopen the next open() ends it, as it does for a hung UVC camera.
+  void stall(std::chrono::steady_clock::time_point until, bool cured_by_reopen) {
+    std::lock_guard<std::mutex> l(m_);
+    stall_until_ = until;
+    stall_cured_by_reopen_ = cured_by_reopen;
+  }
+  std::size_t pending() const {
+    std::lock_guard<std::mutex> l(m_);
+    return pending_.size();
+  }
+  /// Successful DQBUFs, and QBUFs of a dequeued buffer (tried, failed or not), since construction.
+  int dequeues() const {
+    std::lock_guard<std::mutex> l(m_);
+    return dequeues_;
+  }
+  int requeue_attempts() const {
+    std::lock_guard<std::mutex> l(m_);
+    return requeue_attempts_;
+  }
+  /// Buffers of the open session that were dequeued and not queued back.
+  int held() const {
+    std::lock_guard<std::mutex> l(m_);
+    return static_cast<int>(held_.size());
+  }
   /// The next `n` ioctls fail with EINTR.
   void inject_eintr(int n) {
     std::lock_guard<std::mutex> l(m_);
@@ -59,12 +146,12 @@ class FakeV4l2Device final : public Device {
   /// Let S_FMT fail with EINVAL instead of adjusting (some drivers do).
   void refuse_unknown_formats(bool on) { refuse_ = on; }
 
-  int opens() const { return opens_; }
-  int open_attempts() const { return open_attempts_; }
-  int open_fds() const { return fd_ >= 0 ? 1 : 0; }
-  int mapped() const { return mapped_; }
-  int eintr_seen() const { return eintr_seen_; }
-  bool streaming() const { return streaming_; }
+  int opens() const { return locked(opens_); }
+  int open_attempts() const { return locked(open_attempts_); }
+  int open_fds() const { return locked(fd_) >= 0 ? 1 : 0; }
+  int mapped() const { return locked(mapped_); }
+  int eintr_seen() const { return locked(eintr_seen_); }
+  bool streaming() const { return locked(streaming_); }
   /// Order in which buffers were dequeued / queued by index.
   const std::vector<int>& dequeued() const { return dequeued_; }
   const std::vector<int>& queued() const { return queued_; }
@@ -80,6 +167,7 @@ class FakeV4l2Device final : public Device {
     if (fd_ >= 0) return set_errno(EBUSY);
     fd_ = 7;
     ++opens_;
+    if (stall_cured_by_reopen_) stall_until_ = {};
     current_ = formats_.empty() ? FakeFormat{} : formats_.front();
     return fd_;
   }
@@ -89,6 +177,7 @@ class FakeV4l2Device final : public Device {
     fd_ = -1;
     streaming_ = false;
     queue_.clear();
+    held_.clear();
     return 0;
   }
   int ioctl(int fd, unsigned long request, void* arg) override {
@@ -105,6 +194,8 @@ class FakeV4l2Device final : public Device {
         auto* c = static_cast<v4l2_capability*>(arg);
         std::memset(c, 0, sizeof(*c));
         std::strncpy(reinterpret_cast<char*>(c->driver), "fake", sizeof(c->driver) - 1);
+        std::strncpy(reinterpret_cast<char*>(c->card), card_.c_str(), sizeof(c->card) - 1);
+        std::strncpy(reinterpret_cast<char*>(c->bus_info), bus_info_.c_str(), sizeof(c->bus_info) - 1);
         c->capabilities = V4L2_CAP_VIDEO_CAPTURE | V4L2_CAP_STREAMING | V4L2_CAP_DEVICE_CAPS;
         c->device_caps = V4L2_CAP_VIDEO_CAPTURE | V4L2_CAP_STREAMING;
         return 0;
@@ -162,6 +253,7 @@ class FakeV4l2Device final : public Device {
         if (streaming_) return set_errno(EBUSY);
         buffers_.assign(r->count, std::vector<std::uint8_t>(image_bytes() ? image_bytes() : 1));
         queue_.clear();
+        held_.clear();
         return 0;
       }
       case VIDIOC_QUERYBUF: {
@@ -173,17 +265,22 @@ class FakeV4l2Device final : public Device {
       }
       case VIDIOC_QBUF: {
         auto* b = static_cast<v4l2_buffer*>(arg);
+        const bool requeue = held_.count(static_cast<int>(b->index)) > 0;
+        if (requeue) ++requeue_attempts_;
+        if (requeue && fire(FakeCall::kQbuf)) return -1;
         if (b->index >= buffers_.size()) return set_errno(EINVAL);
         for (int q : queue_)
           if (q == static_cast<int>(b->index)) return set_errno(EINVAL);  // queued twice
         queue_.push_back(static_cast<int>(b->index));
         queued_.push_back(static_cast<int>(b->index));
+        held_.erase(static_cast<int>(b->index));
         return 0;
       }
       case VIDIOC_DQBUF: {
         auto* b = static_cast<v4l2_buffer*>(arg);
+        if (fire(FakeCall::kDqbuf)) return -1;
         if (!streaming_) return set_errno(EINVAL);
-        if (queue_.empty() || pending_.empty()) return set_errno(EAGAIN);
+        if (queue_.empty() || pending_.empty() || stalled()) return set_errno(EAGAIN);
         const int i = queue_.front();
         queue_.pop_front();
         FakeFrame f = std::move(pending_.front());
@@ -192,11 +289,13 @@ class FakeV4l2Device final : public Device {
         const size_t n = std::min(buf.size(), f.bytes.size());
         std::memcpy(buf.data(), f.bytes.data(), n);
         b->index = static_cast<std::uint32_t>(i);
-        b->bytesused = static_cast<std::uint32_t>(f.bytes.size());
+        b->bytesused = f.bytesused ? *f.bytesused : static_cast<std::uint32_t>(f.bytes.size());
         b->flags = V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC | (f.error ? V4L2_BUF_FLAG_ERROR : 0);
         b->timestamp = f.timestamp;
         b->sequence = sequence_++;
         dequeued_.push_back(i);
+        held_.insert(i);
+        ++dequeues_;
         return 0;
       }
       case VIDIOC_STREAMON:
@@ -231,6 +330,7 @@ class FakeV4l2Device final : public Device {
     for (;;) {
       {
         std::lock_guard<std::mutex> l(m_);
+        if (fire(FakeCall::kPoll)) return -1;
         if (fd != fd_) {
           *revents = POLLNVAL;
           return 1;
@@ -239,7 +339,7 @@ class FakeV4l2Device final : public Device {
           *revents = POLLERR;
           return 1;
         }
-        if (streaming_ && !queue_.empty() && !pending_.empty()) {
+        if (streaming_ && !queue_.empty() && !pending_.empty() && !stalled()) {
           *revents = POLLIN;
           return 1;
         }
@@ -266,7 +366,28 @@ class FakeV4l2Device final : public Device {
     errno = e;
     return -1;
   }
-  std::mutex m_;
+  struct Fault {
+    int err = 0;
+    int times = 0;
+  };
+  /// Under m_: whether an injected fault on `call` fires now (errno is then set).
+  bool fire(FakeCall call) {
+    auto it = faults_.find(call);
+    if (it == faults_.end() || it->second.times == 0) return false;
+    if (it->second.times > 0) --it->second.times;
+    ++faults_fired_;
+    last_fault_time_ = std::chrono::steady_clock::now();
+    errno = it->second.err;
+    return true;
+  }
+  template <class T>
+  T locked(const T& v) const {
+    std::lock_guard<std::mutex> l(m_);
+    return v;
+  }
+  bool stalled() const { return std::chrono::steady_clock::now() < stall_until_; }
+
+  mutable std::mutex m_;
   std::vector<FakeFormat> formats_;
   FakeFormat current_;
   bool present_ = true, streaming_ = false, refuse_ = false;
@@ -276,6 +397,12 @@ class FakeV4l2Device final : public Device {
   std::deque<int> queue_;
   std::deque<FakeFrame> pending_;
   std::vector<int> dequeued_, queued_;
+  std::string card_ = "Fake Camera", bus_info_ = "usb-0000:00:14.0-1";
+  std::map<FakeCall, Fault> faults_;
+  int faults_fired_ = 0, dequeues_ = 0, requeue_attempts_ = 0;
+  std::chrono::steady_clock::time_point last_fault_time_{}, stall_until_{};
+  bool stall_cured_by_reopen_ = false;
+  std::set<int> held_;
 };
 
 }  // namespace selfview::v4l2::testing
