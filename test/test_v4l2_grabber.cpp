@@ -7,6 +7,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <random>
 
 #include <opencv2/imgcodecs.hpp>
@@ -21,25 +22,11 @@ using testing::FakeFormat;
 using testing::FakeFrame;
 using testing::FakeV4l2Device;
 
-constexpr std::uint32_t kW = 64, kH = 48;
-
-timeval monotonic_now() {
-  timespec t{};
-  clock_gettime(CLOCK_MONOTONIC, &t);
-  return timeval{t.tv_sec, t.tv_nsec / 1000};
-}
-
-/// A GREY frame whose every pixel encodes `tag` plus its position (so content and stride errors show).
-FakeFrame grey_frame(int tag, std::uint32_t bpl = kW) {
-  FakeFrame f;
-  f.bytes.assign(static_cast<size_t>(bpl) * kH, 0xEE);
-  for (std::uint32_t y = 0; y < kH; ++y)
-    for (std::uint32_t x = 0; x < kW; ++x) f.bytes[y * bpl + x] = static_cast<std::uint8_t>((tag * 7 + x + 3 * y) & 0xff);
-  f.timestamp = monotonic_now();
-  return f;
-}
-
-std::uint8_t expected_pixel(int tag, int x, int y) { return static_cast<std::uint8_t>((tag * 7 + x + 3 * y) & 0xff); }
+using testing::expected_pixel;
+using testing::grey_frame;
+using testing::kH;
+using testing::kW;
+using testing::monotonic_now;
 
 GrabberOptions options(PixelFormat pf = PixelFormat::kGrey) {
   GrabberOptions o;
@@ -184,9 +171,11 @@ TEST(V4l2Grabber, TimeoutWithoutFrames) {
   const double dt = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   EXPECT_GE(dt, 0.055);
   EXPECT_LT(dt, 1.0);
-  EXPECT_TRUE(g.is_open());
+  // No frame in timeout_ms: the stream is taken as hung and reopened by the next grab().
+  EXPECT_EQ(g.stalls(), 1);
   dev->push_frame(grey_frame(2));
   EXPECT_EQ(g.grab(f), GrabStatus::kFrame);
+  EXPECT_EQ(dev->opens(), 2);
 }
 
 TEST(V4l2Grabber, DamagedBufferIsDroppedAndRequeued) {
@@ -330,6 +319,197 @@ TEST(V4l2Grabber, OptionsAreChecked) {
   o.buffers = 1;
   EXPECT_THROW(Grabber(dev, o), std::invalid_argument);
   EXPECT_EQ(fourcc_string(V4L2_PIX_FMT_YUYV), "YUYV");
+}
+
+TEST(V4l2Grabber, StreamErrorOutsideTheLossSetReopens) {
+  auto dev = std::make_shared<FakeV4l2Device>(std::vector<FakeFormat>{{V4L2_PIX_FMT_GREY, kW, kH}});
+  Grabber g(dev, options());
+  g.open();
+  dev->push_frame(grey_frame(1));
+  dev->inject(testing::FakeCall::kDqbuf, EPIPE);
+  GrabbedFrame f;
+  EXPECT_EQ(g.grab(f), GrabStatus::kDisconnected);
+  EXPECT_NE(g.last_error().find("VIDIOC_DQBUF"), std::string::npos) << g.last_error();
+  EXPECT_NE(g.last_error().find(std::strerror(EPIPE)), std::string::npos) << g.last_error();
+  GrabStatus s = GrabStatus::kDisconnected;
+  for (int i = 0; i < 20 && s != GrabStatus::kFrame; ++i) s = g.grab(f);
+  ASSERT_EQ(s, GrabStatus::kFrame);
+  EXPECT_EQ(f.grey.at<std::uint8_t>(2, 2), expected_pixel(1, 2, 2));
+  EXPECT_EQ(g.reconnects(), 1);
+}
+
+TEST(V4l2Grabber, StreamErrorThatReopeningDoesNotCureIsFatalWithItsCause) {
+  auto dev = std::make_shared<FakeV4l2Device>(std::vector<FakeFormat>{{V4L2_PIX_FMT_GREY, kW, kH}});
+  auto o = options();
+  o.max_faults_without_frame = 3;
+  Grabber g(dev, o);
+  g.open();
+  dev->push_frame(grey_frame(1));
+  dev->inject(testing::FakeCall::kDqbuf, EINVAL, -1);
+  GrabbedFrame f;
+  std::string fatal;
+  for (int i = 0; i < 50 && fatal.empty(); ++i) {
+    try {
+      EXPECT_NE(g.grab(f), GrabStatus::kFrame);
+    } catch (const GrabberError& e) {
+      fatal = e.what();
+    }
+  }
+  ASSERT_FALSE(fatal.empty()) << "a stream that fails after every reopen must end in a fatal error";
+  EXPECT_NE(fatal.find("/dev/fake0"), std::string::npos) << fatal;
+  EXPECT_NE(fatal.find("3 stream faults"), std::string::npos) << fatal;
+  EXPECT_NE(fatal.find("VIDIOC_DQBUF"), std::string::npos) << fatal;
+  EXPECT_NE(fatal.find(std::strerror(EINVAL)), std::string::npos) << fatal;
+  EXPECT_EQ(dev->opens(), 3);
+  EXPECT_EQ(dev->open_fds(), 0);
+  // Later calls repeat the cause, not "grab() before open()".
+  try {
+    g.grab(f);
+    FAIL();
+  } catch (const GrabberError& e) {
+    EXPECT_EQ(std::string(e.what()), fatal);
+  }
+}
+
+TEST(V4l2Grabber, HungStreamIsReopened) {
+  auto dev = std::make_shared<FakeV4l2Device>(std::vector<FakeFormat>{{V4L2_PIX_FMT_GREY, kW, kH}});
+  Grabber g(dev, options());
+  g.open();
+  dev->stall(std::chrono::steady_clock::now() + std::chrono::hours(1), /*cured_by_reopen=*/true);
+  dev->push_frame(grey_frame(6));
+  GrabbedFrame f;
+  EXPECT_EQ(g.grab(f), GrabStatus::kTimeout);
+  EXPECT_EQ(g.stalls(), 1);
+  EXPECT_NE(g.last_error().find("no frame in 100 ms"), std::string::npos) << g.last_error();
+  GrabStatus s = GrabStatus::kTimeout;
+  for (int i = 0; i < 5 && s != GrabStatus::kFrame; ++i) s = g.grab(f);
+  ASSERT_EQ(s, GrabStatus::kFrame) << "a hung stream must be reopened";
+  EXPECT_EQ(f.grey.at<std::uint8_t>(4, 4), expected_pixel(6, 4, 4));
+  EXPECT_EQ(dev->opens(), 2);
+}
+
+TEST(V4l2Grabber, BytesusedBeyondTheBufferIsDroppedAndRequeued) {
+  auto dev = std::make_shared<FakeV4l2Device>(std::vector<FakeFormat>{{V4L2_PIX_FMT_GREY, kW, kH}});
+  Grabber g(dev, options());
+  g.open();
+  FakeFrame bad = grey_frame(8);
+  bad.bytesused = kW * kH + 1;
+  dev->push_frame(bad);
+  dev->push_frame(grey_frame(9));
+  GrabbedFrame f;
+  ASSERT_EQ(g.grab(f), GrabStatus::kFrame);
+  EXPECT_EQ(f.grey.at<std::uint8_t>(2, 2), expected_pixel(9, 2, 2)) << "the frame with a bad bytesused was delivered";
+  EXPECT_EQ(g.dropped_frames(), 1);
+  EXPECT_NE(g.last_drop().find("bytesused 3073"), std::string::npos) << g.last_drop();
+  EXPECT_EQ(dev->requeue_attempts(), dev->dequeues());
+  EXPECT_EQ(dev->held(), 0);
+}
+
+cv::Mat two_tone() {
+  cv::Mat img(kH, kW, CV_8UC1);
+  for (int y = 0; y < img.rows; ++y)
+    for (int x = 0; x < img.cols; ++x) img.at<std::uint8_t>(y, x) = static_cast<std::uint8_t>(x < 32 ? 40 : 200);
+  return img;
+}
+
+std::vector<std::uint8_t> jpeg(const cv::Mat& img) {
+  std::vector<std::uint8_t> jpg;
+  EXPECT_TRUE(cv::imencode(".jpg", img, jpg, {cv::IMWRITE_JPEG_QUALITY, 95}));
+  return jpg;
+}
+
+FakeFrame bytes_frame(std::vector<std::uint8_t> bytes) {
+  FakeFrame fr;
+  fr.bytes = std::move(bytes);
+  fr.timestamp = monotonic_now();
+  return fr;
+}
+
+TEST(V4l2Grabber, TruncatedMjpgIsDropped) {
+  auto dev = std::make_shared<FakeV4l2Device>(std::vector<FakeFormat>{{V4L2_PIX_FMT_MJPEG, kW, kH}});
+  Grabber g(dev, options(PixelFormat::kMjpg));
+  g.open();
+  const auto whole = jpeg(two_tone());
+  cv::Mat dark = two_tone();
+  dark.setTo(10);
+  const auto good = jpeg(dark);
+  // Cut at 2/3, bare and zero-padded to the full size (UVC pads); libjpeg decodes a cut stream
+  // with a warning, filling the missing rows.
+  for (const bool padded : {false, true}) {
+    auto cut = whole;
+    cut.resize(cut.size() * 2 / 3);
+    if (padded) cut.resize(whole.size(), 0);
+    dev->push_frame(bytes_frame(cut));
+    dev->push_frame(bytes_frame(good));
+    GrabbedFrame f;
+    ASSERT_EQ(g.grab(f), GrabStatus::kFrame);
+    EXPECT_NEAR(f.grey.at<std::uint8_t>(kH - 1, kW - 1), 10, 6) << "the truncated frame was delivered, padded " << padded;
+  }
+  EXPECT_EQ(g.dropped_frames(), 2);
+  EXPECT_NE(g.last_drop().find("truncated"), std::string::npos) << g.last_drop();
+  EXPECT_EQ(dev->requeue_attempts(), dev->dequeues());
+}
+
+TEST(V4l2Grabber, ConversionExceptionStillRequeuesTheBuffer) {
+  auto dev = std::make_shared<FakeV4l2Device>(std::vector<FakeFormat>{{V4L2_PIX_FMT_MJPEG, kW, kH}});
+  Grabber g(dev, options(PixelFormat::kMjpg));
+  g.open();
+  // A JPEG whose header claims 65000 x 65000: OpenCV's decoder throws cv::Exception on its size.
+  auto huge = jpeg(two_tone());
+  bool patched = false;
+  for (size_t i = 0; i + 8 < huge.size(); ++i)
+    if (huge[i] == 0xFF && huge[i + 1] == 0xC0) {  // SOF0: length(2) precision(1) height(2) width(2)
+      huge[i + 5] = huge[i + 7] = 0xFD;
+      huge[i + 6] = huge[i + 8] = 0xE8;
+      patched = true;
+      break;
+    }
+  ASSERT_TRUE(patched);
+  dev->push_frame(bytes_frame(huge));
+  cv::Mat dark = two_tone();
+  dark.setTo(10);
+  dev->push_frame(bytes_frame(jpeg(dark)));
+  GrabbedFrame f;
+  GrabStatus s{};
+  ASSERT_NO_THROW(s = g.grab(f));
+  ASSERT_EQ(s, GrabStatus::kFrame);
+  EXPECT_NEAR(f.grey.at<std::uint8_t>(5, 5), 10, 6);
+  EXPECT_EQ(g.dropped_frames(), 1);
+  EXPECT_EQ(dev->requeue_attempts(), dev->dequeues()) << "the buffer of the failed conversion left the ring";
+  EXPECT_EQ(dev->held(), 0);
+}
+
+TEST(V4l2Grabber, AnotherCameraOnReplugIsRefused) {
+  auto dev = std::make_shared<FakeV4l2Device>(std::vector<FakeFormat>{{V4L2_PIX_FMT_GREY, kW, kH}});
+  dev->set_identity("Camera A", "usb-0000:00:14.0-1");
+  Grabber g(dev, options());
+  g.open();
+  EXPECT_EQ(g.card(), "Camera A");
+  EXPECT_EQ(g.bus_info(), "usb-0000:00:14.0-1");
+  dev->unplug();
+  GrabbedFrame f;
+  EXPECT_EQ(g.grab(f), GrabStatus::kDisconnected);
+  dev->set_identity("Camera B", "usb-0000:00:14.0-1");
+  dev->replug();
+  dev->push_frame(grey_frame(2));
+  const auto t0 = std::chrono::steady_clock::now();
+  while (std::chrono::steady_clock::now() - t0 < std::chrono::milliseconds(300))
+    ASSERT_EQ(g.grab(f), GrabStatus::kDisconnected) << "another camera's frames were delivered";
+  const std::string& e = g.last_error();
+  EXPECT_NE(e.find("'Camera B'"), std::string::npos) << e;
+  EXPECT_NE(e.find("expected 'Camera A'"), std::string::npos) << e;
+  EXPECT_EQ(dev->open_fds(), 0) << "the other camera must not stay open";
+
+  // The same model on another port is another camera too.
+  dev->set_identity("Camera A", "usb-0000:00:14.0-2");
+  for (int i = 0; i < 10; ++i) ASSERT_NE(g.grab(f), GrabStatus::kFrame);
+  EXPECT_NE(g.last_error().find("usb-0000:00:14.0-2"), std::string::npos) << g.last_error();
+
+  dev->set_identity("Camera A", "usb-0000:00:14.0-1");
+  GrabStatus s = GrabStatus::kDisconnected;
+  for (int i = 0; i < 20 && s != GrabStatus::kFrame; ++i) s = g.grab(f);
+  ASSERT_EQ(s, GrabStatus::kFrame);
+  EXPECT_EQ(f.grey.at<std::uint8_t>(1, 1), expected_pixel(2, 1, 1));
 }
 
 }  // namespace

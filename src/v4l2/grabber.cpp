@@ -26,6 +26,17 @@ std::string errno_text(int err) { return std::string(std::strerror(err)) + " (er
 
 double ts_seconds(const timespec& t) { return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec); }
 
+std::string cap_string(const std::uint8_t* field, std::size_t size) {
+  const auto* c = reinterpret_cast<const char*>(field);
+  return std::string(c, strnlen(c, size));
+}
+
+/// A JPEG starts with SOI (FF D8) and ends with EOI (FF D9), after which UVC may pad with zeros.
+bool is_whole_jpeg(const std::uint8_t* data, std::size_t n) {
+  while (n > 0 && data[n - 1] == 0) --n;
+  return n >= 4 && data[0] == 0xFF && data[1] == 0xD8 && data[n - 2] == 0xFF && data[n - 1] == 0xD9;
+}
+
 }  // namespace
 
 PixelFormat parse_pixel_format(const std::string& s) {
@@ -84,6 +95,8 @@ void GrabberOptions::validate() const {
   if (timeout_ms <= 0) bad("timeout_ms must be positive, got " + std::to_string(timeout_ms));
   if (!(reconnect_initial_s > 0.0) || !(reconnect_max_s >= reconnect_initial_s))
     bad("need 0 < reconnect_initial_s <= reconnect_max_s");
+  if (max_faults_without_frame < 1)
+    bad("max_faults_without_frame must be >= 1, got " + std::to_string(max_faults_without_frame));
 }
 
 double monotonic_to_epoch_offset_s() {
@@ -163,6 +176,18 @@ void Grabber::negotiate() {
   if (!(caps & V4L2_CAP_STREAMING)) {
     errno = ENOTTY;
     fail("does not support streaming i/o (mmap)");
+  }
+  // The calibration belongs to one camera: a reopen must find the one first opened.
+  const std::string card = cap_string(cap.card, sizeof cap.card), bus = cap_string(cap.bus_info, sizeof cap.bus_info);
+  if (card_.empty() && bus_info_.empty()) {
+    card_ = card;
+    bus_info_ = bus;
+  } else if (card != card_ || bus != bus_info_) {
+    std::string msg = "v4l2 device " + opt_.device + ": another camera is there now: '" + card + "' at " + bus +
+                      ", expected '" + card_ + "' at " + bus_info_ +
+                      "; refused (its calibration differs); waiting for the first one";
+    close();
+    throw GrabberError(msg);
   }
 
   v4l2_format fmt{};
@@ -251,14 +276,15 @@ void Grabber::open() {
     errno = err;
     throw GrabberError("v4l2 device " + opt_.device + ": cannot open: " + errno_text(err));
   }
+  vanished_ = false;
   negotiate();
   map_ring();
   int type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
   if (xioctl(VIDIOC_STREAMON, &type) == -1) fail("VIDIOC_STREAMON");
   streaming_ = true;
   lost_ = false;
+  vanished_ = false;
   last_error_.clear();
-  backoff_s_ = opt_.reconnect_initial_s;
 }
 
 void Grabber::close() {
@@ -269,7 +295,7 @@ void Grabber::close() {
     streaming_ = false;
   }
   unmap_ring();
-  if (!lost_) {
+  if (!vanished_) {
     v4l2_requestbuffers req{};
     req.count = 0;
     req.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
@@ -280,14 +306,35 @@ void Grabber::close() {
   fd_ = -1;
 }
 
-void Grabber::lose(const std::string& why) {
+void Grabber::lose(const std::string& why, bool vanished) {
   lost_ = true;
+  vanished_ = vanished;
   ++disconnects_;
   last_error_ = why;
   close();
-  backoff_s_ = opt_.reconnect_initial_s;
   next_attempt_ = std::chrono::steady_clock::now() +
                   std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(backoff_s_));
+}
+
+GrabStatus Grabber::stream_fault(const std::string& why, int err) {
+  // Another fault before any frame: the reopen did not cure it, wait longer.
+  if (faults_without_frame_ > 0) backoff_s_ = std::min(2.0 * backoff_s_, opt_.reconnect_max_s);
+  ++faults_without_frame_;
+  const std::string what = err ? why + ": " + errno_text(err) : why;
+  lose(what, err == 0 || is_loss(err));
+  if (faults_without_frame_ >= opt_.max_faults_without_frame) {
+    fatal_ = "v4l2 device " + opt_.device + ": " + std::to_string(faults_without_frame_) +
+             " stream faults in a row without a frame between them, each followed by a reopen; the last: " + what +
+             "; giving up";
+    throw GrabberError(fatal_);
+  }
+  return GrabStatus::kDisconnected;
+}
+
+GrabStatus Grabber::stall() {
+  ++stalls_;
+  lose("no frame in " + std::to_string(opt_.timeout_ms) + " ms while streaming: reopening the stream", false);
+  return GrabStatus::kTimeout;
 }
 
 void Grabber::convert(const Buffer& b, std::size_t bytes_used, cv::Mat& grey) const {
@@ -311,6 +358,9 @@ void Grabber::convert(const Buffer& b, std::size_t bytes_used, cv::Mat& grey) co
       return;
     }
     case PixelFormat::kMjpg: {
+      if (!is_whole_jpeg(data, bytes_used))
+        throw GrabberError("v4l2 device " + opt_.device + ": truncated MJPG frame (" + std::to_string(bytes_used) +
+                           " bytes, no JPEG start or end marker)");
       cv::Mat raw(1, static_cast<int>(bytes_used), CV_8UC1, const_cast<std::uint8_t*>(data));
       cv::Mat decoded = cv::imdecode(raw, cv::IMREAD_GRAYSCALE);
       if (decoded.empty() || decoded.cols != width_ || decoded.rows != height_)
@@ -324,6 +374,7 @@ void Grabber::convert(const Buffer& b, std::size_t bytes_used, cv::Mat& grey) co
 
 GrabStatus Grabber::grab(GrabbedFrame& out) {
   using clock = std::chrono::steady_clock;
+  if (!fatal_.empty()) throw GrabberError(fatal_);
   if (fd_ < 0) {
     if (!lost_) throw GrabberError("v4l2 device " + opt_.device + ": grab() before open()");
     const auto now = clock::now();
@@ -345,40 +396,32 @@ GrabStatus Grabber::grab(GrabbedFrame& out) {
     }
   }
 
+  // Every error on poll, DQBUF or QBUF closes the device and reopens it: a
+  // vanished device comes back on its own, a broken stream (EPIPE, EINVAL,
+  // EBADF, ...) usually comes back after a reopen; one that does not ends in
+  // a GrabberError after max_faults_without_frame tries.
   const auto deadline = clock::now() + std::chrono::milliseconds(opt_.timeout_ms);
   for (;;) {
     const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - clock::now()).count();
-    if (left <= 0) return GrabStatus::kTimeout;
+    if (left <= 0) return stall();
     short revents = 0;
     const int r = dev_->poll(fd_, static_cast<int>(left), &revents);
     if (r == -1) {
       if (errno == EINTR) continue;
-      if (is_loss(errno)) {
-        lose("poll: " + errno_text(errno));
-        return GrabStatus::kDisconnected;
-      }
-      fail("poll");
+      return stream_fault("poll", errno);
     }
-    if (r == 0) return GrabStatus::kTimeout;
-    if (revents & (POLLERR | POLLHUP | POLLNVAL)) {
-      lose("poll reported the device gone (revents " + std::to_string(revents) + ")");
-      return GrabStatus::kDisconnected;
-    }
+    if (r == 0) return stall();
+    if (revents & (POLLERR | POLLHUP | POLLNVAL))
+      return stream_fault("poll reported the device gone (revents " + std::to_string(revents) + ")", 0);
     v4l2_buffer b{};
     b.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
     b.memory = V4L2_MEMORY_MMAP;
     if (xioctl(VIDIOC_DQBUF, &b) == -1) {
       if (errno == EAGAIN) continue;  // spurious wake-up
-      if (is_loss(errno)) {
-        lose("VIDIOC_DQBUF: " + errno_text(errno));
-        return GrabStatus::kDisconnected;
-      }
-      fail("VIDIOC_DQBUF");
+      return stream_fault("VIDIOC_DQBUF", errno);
     }
-    if (b.index >= buffers_.size()) {
-      errno = EINVAL;
-      fail("VIDIOC_DQBUF returned buffer index " + std::to_string(b.index) + " outside the ring");
-    }
+    if (b.index >= buffers_.size())
+      return stream_fault("VIDIOC_DQBUF returned buffer index " + std::to_string(b.index) + " outside the ring", 0);
     const bool monotonic =
         (b.flags & V4L2_BUF_FLAG_TIMESTAMP_MASK) == V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC &&
         (b.timestamp.tv_sec != 0 || b.timestamp.tv_usec != 0);
@@ -389,25 +432,29 @@ GrabStatus Grabber::grab(GrabbedFrame& out) {
     out.stamp_s = out.monotonic_s + monotonic_to_epoch_offset_s();
     out.sequence = b.sequence;
     out.buffer_index = static_cast<int>(b.index);
-    bool corrupt = (b.flags & V4L2_BUF_FLAG_ERROR) != 0;
-    std::string convert_error;
-    if (!corrupt) {
+    const Buffer& buf = buffers_[b.index];
+    std::string problem;
+    if (b.flags & V4L2_BUF_FLAG_ERROR) {
+      problem = "the driver flagged buffer " + std::to_string(b.index) + " as damaged";
+    } else if (b.bytesused > buf.length) {
+      problem = "bytesused " + std::to_string(b.bytesused) + " exceeds the mapped length " + std::to_string(buf.length) +
+                " of buffer " + std::to_string(b.index);
+    } else {
       try {
-        convert(buffers_[b.index], b.bytesused ? b.bytesused : buffers_[b.index].length, out.grey);
-      } catch (const GrabberError& e) {
-        corrupt = true;
-        convert_error = e.what();
+        convert(buf, b.bytesused ? b.bytesused : buf.length, out.grey);
+      } catch (const std::exception& e) {  // OpenCV's decoder throws cv::Exception, copies std::bad_alloc
+        problem = e.what();
       }
     }
-    // Give the buffer back before anything else can fail.
-    if (xioctl(VIDIOC_QBUF, &b) == -1) {
-      if (is_loss(errno)) {
-        lose("VIDIOC_QBUF: " + errno_text(errno));
-        return GrabStatus::kDisconnected;
-      }
-      fail("VIDIOC_QBUF");
+    // Every dequeued buffer goes back to the driver, whatever became of its frame.
+    if (xioctl(VIDIOC_QBUF, &b) == -1) return stream_fault("VIDIOC_QBUF", errno);
+    if (!problem.empty()) {  // a damaged frame is dropped, the next one awaited
+      ++dropped_;
+      last_drop_ = problem;
+      continue;
     }
-    if (corrupt) continue;  // a damaged frame is dropped, the next one awaited
+    faults_without_frame_ = 0;
+    backoff_s_ = opt_.reconnect_initial_s;
     return GrabStatus::kFrame;
   }
 }

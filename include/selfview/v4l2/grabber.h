@@ -2,8 +2,13 @@
 // with a small ring of buffers, format negotiation with a clear error listing
 // what the device offers, ioctl retried on EINTR, poll with a timeout, the
 // buffers' CLOCK_MONOTONIC timestamps converted to the epoch (ROS time), the
-// device released by RAII, and reconnection with exponential back-off when
-// the device disappears (ENODEV / EIO / ENXIO, POLLERR / POLLHUP).
+// device released by RAII, and reconnection with exponential back-off after
+// any error on poll, DQBUF or QBUF (a vanished device, ENODEV / EIO / ENXIO or
+// POLLERR / POLLHUP, and a broken stream, EPIPE / EINVAL / EBADF / ...) and
+// after timeout_ms without a frame (a hung stream). Every dequeued buffer is
+// queued back; a frame the driver flags, whose bytesused exceeds its buffer or
+// that does not convert is dropped. A reopen must find the same camera
+// (VIDIOC_QUERYCAP card and bus_info) and format.
 //
 // The grabber delivers 8-bit grey frames: GREY is copied, YUYV gives its Y
 // plane, MJPG is decoded to grey.
@@ -46,7 +51,10 @@ struct GrabberOptions {
   int buffers = 4;            ///< mmap ring size requested (the driver may give more, >= 2 needed)
   int timeout_ms = 1000;      ///< poll timeout of one grab()
   double reconnect_initial_s = 0.1;  ///< first back-off after a loss
-  double reconnect_max_s = 2.0;      ///< back-off cap (doubles per failed attempt)
+  double reconnect_max_s = 2.0;      ///< back-off cap (doubles per failed reopen or fault without a frame; a frame resets it)
+  /// Stream faults (an error on poll, DQBUF or QBUF) in a row without a frame between them,
+  /// each followed by a reopen, before grab() gives up with a GrabberError.
+  int max_faults_without_frame = 5;
   void validate() const;             ///< throws std::invalid_argument naming the option
 };
 
@@ -60,7 +68,7 @@ struct GrabbedFrame {
 
 enum class GrabStatus {
   kFrame,         ///< `out` holds a new frame
-  kTimeout,       ///< no frame within timeout_ms; the device is still open
+  kTimeout,       ///< no frame within timeout_ms; the stream is closed and the next grab() reopens it
   kDisconnected,  ///< the device is gone (or not back yet); reconnection is under way
 };
 const char* to_string(GrabStatus s);
@@ -83,10 +91,13 @@ class Grabber {
   void close();
   bool is_open() const { return fd_ >= 0; }
 
-  /// Waits up to timeout_ms for the next frame. When the device has gone,
-  /// closes it and returns kDisconnected; later calls try to reopen it with
-  /// back-off (sleeping at most timeout_ms per call) and resume streaming.
-  /// Throws GrabberError only for errors that reconnecting cannot cure.
+  /// Waits up to timeout_ms for the next frame. On a stream fault closes the
+  /// device and returns kDisconnected; later calls try to reopen it with
+  /// back-off (sleeping at most timeout_ms per call) and resume streaming. A
+  /// reopen that finds another camera or format is refused (kDisconnected,
+  /// last_error() says why) and retried. Throws GrabberError once
+  /// max_faults_without_frame faults came in a row without a frame (and from
+  /// then on), and before open().
   GrabStatus grab(GrabbedFrame& out);
 
   const GrabberOptions& options() const { return opt_; }
@@ -102,6 +113,14 @@ class Grabber {
   const std::string& last_error() const { return last_error_; }
   /// Current back-off before the next reconnection attempt.
   double backoff_s() const { return backoff_s_; }
+  /// Times the stream delivered nothing for timeout_ms and was reopened.
+  int stalls() const { return stalls_; }
+  /// Frames dequeued but not delivered (damaged, bytesused beyond the buffer, not decodable), and why the last was.
+  int dropped_frames() const { return dropped_; }
+  const std::string& last_drop() const { return last_drop_; }
+  /// The camera's identity from VIDIOC_QUERYCAP at the first open; a reopen must find the same.
+  const std::string& card() const { return card_; }
+  const std::string& bus_info() const { return bus_info_; }
 
   /// "GREY 768x576, YUYV 640x480 ..." as the device reports it (ENUM_FMT, ENUM_FRAMESIZES).
   std::string describe_offered_formats();
@@ -116,17 +135,25 @@ class Grabber {
   void map_ring();
   void unmap_ring();
   void convert(const Buffer& b, std::size_t bytes_used, cv::Mat& grey) const;
-  void lose(const std::string& why);
+  void lose(const std::string& why, bool vanished);
+  /// An error on poll, DQBUF or QBUF (err: its errno, 0 for none): close, reopen later; throws after too many.
+  GrabStatus stream_fault(const std::string& why, int err);
+  /// timeout_ms without a frame: close, reopen later.
+  GrabStatus stall();
   [[noreturn]] void fail(const std::string& what);
 
   std::shared_ptr<Device> dev_;
   GrabberOptions opt_;
   int fd_ = -1;
   bool streaming_ = false;
-  bool lost_ = false;
+  bool lost_ = false;      ///< closed by a fault: grab() reopens
+  bool vanished_ = false;  ///< the device went away (nothing to release on it)
+  int faults_without_frame_ = 0;
+  std::string fatal_;      ///< set once grab() gave up
   int width_ = 0, height_ = 0, bytes_per_line_ = 0;
   std::vector<Buffer> buffers_;
-  int disconnects_ = 0, reconnects_ = 0;
+  int disconnects_ = 0, reconnects_ = 0, stalls_ = 0, dropped_ = 0;
+  std::string last_drop_, card_, bus_info_;
   double backoff_s_ = 0.0;
   std::chrono::steady_clock::time_point next_attempt_{};
   std::string last_error_;
