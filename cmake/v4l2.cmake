@@ -17,6 +17,8 @@ option(SELFVIEW_V4L2_HARDWARE_TEST "Build test_v4l2_hardware against a real came
 if(SELFVIEW_BUILD_TESTS)
   selfview_add_gtest(test_v4l2_grabber test/test_v4l2_grabber.cpp)
   target_link_libraries(test_v4l2_grabber selfview_v4l2)
+  selfview_add_gtest(test_v4l2_faults test/test_v4l2_faults.cpp)
+  target_link_libraries(test_v4l2_faults selfview_v4l2)
   if(SELFVIEW_V4L2_HARDWARE_TEST)
     selfview_add_gtest(test_v4l2_hardware test/test_v4l2_hardware.cpp)
     target_link_libraries(test_v4l2_hardware selfview_v4l2)
