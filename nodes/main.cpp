@@ -17,5 +17,5 @@ int main(int argc, char** argv) {
     ROS_FATAL("%s", e.what());
     return 1;
   }
-  return 0;
+  return selfview::source_exit_code();  // non-zero when the source failed for good
 }

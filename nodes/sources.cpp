@@ -1,6 +1,8 @@
 #include "sources.h"
 
+#include <atomic>
 #include <chrono>
+#include <iostream>
 
 #include <cv_bridge/cv_bridge.h>
 #include <sensor_msgs/image_encodings.h>
@@ -135,12 +137,22 @@ class SimFrameSource final : public FrameSource {
   std::thread thread_;
 };
 
+std::atomic<int> g_source_exit_code{0};
+
 }  // namespace
 
+void exit_node_on_source_failure(const std::string& why) {
+  // To the terminal as well: rosconsole may not reach it (e.g. under roslaunch without --screen).
+  std::cerr << "selfview: " << why << "; the node exits (code 1)" << std::endl;
+  ROS_FATAL("selfview: %s; the node exits (code 1)", why.c_str());
+  g_source_exit_code = 1;
+  ros::shutdown();
+}
+
+int source_exit_code() { return g_source_exit_code; }
+
 std::unique_ptr<FrameSource> make_v4l2_source(const v4l2::GrabberOptions& opt) {
-  return make_v4l2_source(opt, v4l2::make_libv4l2_device(), [](const std::string& m) {
-    ROS_ERROR_THROTTLE(5.0, "selfview: v4l2: %s", m.c_str());
-  });
+  return make_v4l2_source(opt, v4l2::make_libv4l2_device(), exit_node_on_source_failure);
 }
 std::unique_ptr<FrameSource> make_v4l2_source(const v4l2::GrabberOptions& opt, std::shared_ptr<v4l2::Device> device,
                                               std::function<void(const std::string&)> on_fatal) {

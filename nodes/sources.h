@@ -39,7 +39,15 @@ class FrameSource {
   virtual bool request_parked_frame() { return false; }
 };
 
-/// `v4l2`: the grabber on its own thread; reconnects on its own.
+/// What the node does when its source fails for good: logs the message (FATAL, and to stderr),
+/// sets source_exit_code() to 1 and calls ros::shutdown(); main() returns that code, so the
+/// process exits non-zero and a `respawn="true"` launch starts it again.
+void exit_node_on_source_failure(const std::string& why);
+/// 0, or 1 once exit_node_on_source_failure() was called.
+int source_exit_code();
+
+/// `v4l2`: the grabber on its own thread; reconnects on its own, and calls
+/// exit_node_on_source_failure() when reconnecting does not cure it.
 std::unique_ptr<FrameSource> make_v4l2_source(const v4l2::GrabberOptions& opt);
 /// The same on any Device (tests: a fake at the ioctl boundary); `on_fatal` gets the
 /// message of an error reconnecting cannot cure, from the capture thread, once.

@@ -25,10 +25,25 @@
 #include <vector>
 
 #include "selfview/v4l2/device.h"
+#include "selfview/v4l2/grabber.h"
 
 namespace selfview::v4l2::testing {
 
 constexpr std::uint32_t kW = 64, kH = 48;
+
+/// Grabber options for the fake: kW x kH, a ring of 4, back-off 0.02 s doubling to 0.08 s.
+inline GrabberOptions fake_options(PixelFormat pf, int timeout_ms) {
+  GrabberOptions o;
+  o.device = "/dev/fake0";
+  o.width = kW;
+  o.height = kH;
+  o.pixel_format = pf;
+  o.buffers = 4;
+  o.timeout_ms = timeout_ms;
+  o.reconnect_initial_s = 0.02;
+  o.reconnect_max_s = 0.08;
+  return o;
+}
 
 inline timeval monotonic_now() {
   timespec t{};
@@ -65,8 +80,8 @@ enum class FakeCall { kPoll, kDqbuf, kQbuf };
 inline const char* to_string(FakeCall c) {
   switch (c) {
     case FakeCall::kPoll: return "poll";
-    case FakeCall::kDqbuf: return "DQBUF";
-    case FakeCall::kQbuf: return "QBUF";
+    case FakeCall::kDqbuf: return "VIDIOC_DQBUF";
+    case FakeCall::kQbuf: return "VIDIOC_QBUF";
   }
   return "?";
 }

@@ -35,19 +35,11 @@ using testing::kW;
 using Clock = std::chrono::steady_clock;
 
 constexpr int kTimeoutMs = 200;
-constexpr double kBackoffS = 0.02, kBackoffMaxS = 0.08;
+constexpr double kBackoffS = 0.02, kBackoffMaxS = 0.08;  // fake_options()'s
 constexpr int kMaxFaults = 4;
 
 GrabberOptions options(PixelFormat pf) {
-  GrabberOptions o;
-  o.device = "/dev/fake0";
-  o.width = kW;
-  o.height = kH;
-  o.pixel_format = pf;
-  o.buffers = 4;
-  o.timeout_ms = kTimeoutMs;
-  o.reconnect_initial_s = kBackoffS;
-  o.reconnect_max_s = kBackoffMaxS;
+  GrabberOptions o = testing::fake_options(pf, kTimeoutMs);
   o.max_faults_without_frame = kMaxFaults;
   return o;
 }
@@ -114,7 +106,20 @@ class Rig {
     for (int i = 0; i < 1000 && dev->pending() > 0; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(1));
   }
   void resume_feeder() { paused_ = false; }
-
+  /// Pushes `bad` as the only pending frame and lets the camera go on: the next frame must come
+  /// within one timeout, with no reopen, and the drop be reported with `reason`.
+  void expect_dropped(FakeFrame bad, const std::string& reason) {
+    const int opens = dev->opens();
+    pause_feeder();
+    const auto t = Clock::now();
+    dev->push_frame(std::move(bad));
+    wait_for([this] { return dev->pending() == 0; }, 2.0);
+    resume_feeder();
+    const double dt = resume_after(t, "a bad frame");
+    EXPECT_LE(dt, 1e-3 * kTimeoutMs);
+    EXPECT_TRUE(any_trouble_has(reason)) << "the drop was not reported: " << reason;
+    EXPECT_EQ(dev->opens(), opens) << "a bad buffer needs no reopen";
+  }
   std::size_t frames() const {
     std::lock_guard<std::mutex> l(m_);
     return seen_.size();
@@ -158,6 +163,20 @@ class Rig {
     return true;
   }
   void warm_up() { ASSERT_TRUE(wait_for([this] { return frames() >= 3; }, 2.0)) << "no frames before the fault"; }
+  /// Seconds from `t` to the next frame, kept as the test's resume_ms; < 0, and a failure, when none comes in 3 s.
+  double resume_after(Clock::time_point t, const std::string& what) const {
+    const double dt = first_frame_after(t, 3.0);
+    EXPECT_GE(dt, 0.0) << "frames did not resume after " << what;
+    if (dt >= 0.0) ::testing::Test::RecordProperty("resume_ms", static_cast<int>(1e3 * dt));
+    return dt;
+  }
+  /// The end of a case the source survives: no fatal report, and every buffer back.
+  void finish_alive() {
+    EXPECT_TRUE(fatals().empty()) << fatals().front();
+    EXPECT_FALSE(capture->failed());
+    stop();
+    expect_every_buffer_requeued();
+  }
   /// Every dequeued buffer was queued back (tried, at least, before a close).
   void expect_every_buffer_requeued() const {
     EXPECT_GT(dev->dequeues(), 0);
@@ -210,15 +229,6 @@ std::vector<ErrnoCase> errno_cases() {
   return v;
 }
 
-const char* call_text(FakeCall c) {
-  switch (c) {
-    case FakeCall::kPoll: return "poll: ";
-    case FakeCall::kDqbuf: return "VIDIOC_DQBUF: ";
-    case FakeCall::kQbuf: return "VIDIOC_QBUF: ";
-  }
-  return "?";
-}
-
 class V4l2ErrnoFault : public ::testing::TestWithParam<ErrnoCase> {};
 
 TEST_P(V4l2ErrnoFault, FramesResumeOrTheSourceFailsWithTheCause) {
@@ -226,41 +236,39 @@ TEST_P(V4l2ErrnoFault, FramesResumeOrTheSourceFailsWithTheCause) {
   Rig rig(PixelFormat::kGrey, grey);
   rig.start();
   rig.warm_up();
-  const std::string cause = std::string(call_text(c.call)) + std::strerror(c.err);
+  const std::string cause = std::string(testing::to_string(c.call)) + ": " + std::strerror(c.err);
   const auto t_inject = Clock::now();
   rig.dev->inject(c.call, c.err, c.persistent ? -1 : 1);
   if (!c.persistent) {
     ASSERT_TRUE(rig.wait_for([&] { return rig.dev->faults_fired() >= 1; }, 2.0)) << "the fault never fired";
-    const double dt = rig.first_frame_after(rig.dev->last_fault_time(), 3.0);
-    ASSERT_GE(dt, 0.0) << "frames did not resume after " << cause;
-    ::testing::Test::RecordProperty("resume_ms", static_cast<int>(1e3 * dt));
+    const double dt = rig.resume_after(rig.dev->last_fault_time(), cause);
+    ASSERT_GE(dt, 0.0);
     EXPECT_LE(dt, kBackoffS + 1e-3 * kTimeoutMs) << "frames resumed too late after " << cause;
-    EXPECT_TRUE(rig.fatals().empty()) << rig.fatals().front();
-    EXPECT_FALSE(rig.capture->failed());
     EXPECT_TRUE(rig.any_trouble_has(cause)) << "the reconnection was not reported with its cause: " << cause;
     EXPECT_EQ(rig.dev->opens(), 2);
-  } else {
-    // Each reopen meets the fault again: after kMaxFaults the source gives up, once, with the cause.
-    const double bound_s = kBackoffS + 2 * kBackoffS + 4 * kBackoffS + (kMaxFaults - 3) * kBackoffMaxS +
-                           kMaxFaults * 1e-3 * kTimeoutMs;
-    ASSERT_TRUE(rig.wait_for([&] { return !rig.fatals().empty(); }, 5.0)) << "no fatal report for " << cause;
-    const double to_fatal_s = seconds(Clock::now() - t_inject);
-    ::testing::Test::RecordProperty("fatal_ms", static_cast<int>(1e3 * to_fatal_s));
-    EXPECT_LE(to_fatal_s, bound_s + 0.5);
-    const std::size_t frames_then = rig.frames();
-    std::this_thread::sleep_for(std::chrono::milliseconds(300));
-    const auto fatals = rig.fatals();
-    ASSERT_EQ(fatals.size(), 1u);
-    const std::string& m = fatals[0];
-    EXPECT_NE(m.find("/dev/fake0"), std::string::npos) << m;
-    EXPECT_NE(m.find(cause), std::string::npos) << m;
-    EXPECT_NE(m.find("giving up"), std::string::npos) << m;
-    EXPECT_TRUE(rig.capture->failed());
-    EXPECT_EQ(rig.capture->fatal_message(), m);
-    EXPECT_EQ(rig.frames(), frames_then) << "frames after the fatal report";
-    EXPECT_EQ(rig.dev->open_fds(), 0) << "the device must be closed after the fatal report";
-    EXPECT_EQ(rig.dev->opens(), kMaxFaults);
+    rig.finish_alive();
+    return;
   }
+  // Each reopen meets the fault again: after kMaxFaults the source gives up, once, with the cause.
+  const double bound_s = kBackoffS + 2 * kBackoffS + 4 * kBackoffS + (kMaxFaults - 3) * kBackoffMaxS +
+                         kMaxFaults * 1e-3 * kTimeoutMs;
+  ASSERT_TRUE(rig.wait_for([&] { return !rig.fatals().empty(); }, 5.0)) << "no fatal report for " << cause;
+  const double to_fatal_s = seconds(Clock::now() - t_inject);
+  ::testing::Test::RecordProperty("fatal_ms", static_cast<int>(1e3 * to_fatal_s));
+  EXPECT_LE(to_fatal_s, bound_s + 0.5);
+  const std::size_t frames_then = rig.frames();
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  const auto fatals = rig.fatals();
+  ASSERT_EQ(fatals.size(), 1u);
+  const std::string& m = fatals[0];
+  EXPECT_NE(m.find("/dev/fake0"), std::string::npos) << m;
+  EXPECT_NE(m.find(cause), std::string::npos) << m;
+  EXPECT_NE(m.find("giving up"), std::string::npos) << m;
+  EXPECT_TRUE(rig.capture->failed());
+  EXPECT_EQ(rig.capture->fatal_message(), m);
+  EXPECT_EQ(rig.frames(), frames_then) << "frames after the fatal report";
+  EXPECT_EQ(rig.dev->open_fds(), 0) << "the device must be closed after the fatal report";
+  EXPECT_EQ(rig.dev->opens(), kMaxFaults);
   rig.stop();
   rig.expect_every_buffer_requeued();
 }
@@ -275,15 +283,12 @@ TEST(V4l2Fault, StallOfFiveTimeoutsResumesWithinBackoffPlusATimeoutOfItsEnd) {
   rig.warm_up();
   const auto end = Clock::now() + std::chrono::milliseconds(5 * kTimeoutMs);
   rig.dev->stall(end, /*cured_by_reopen=*/false);
-  const double dt = rig.first_frame_after(end, 3.0);
-  ASSERT_GE(dt, 0.0) << "frames did not resume after the stall";
-  ::testing::Test::RecordProperty("resume_ms", static_cast<int>(1e3 * dt));
+  const double dt = rig.resume_after(end, "the stall");
+  ASSERT_GE(dt, 0.0);
   EXPECT_LE(dt, kBackoffS + 1e-3 * kTimeoutMs);
   EXPECT_TRUE(rig.any_trouble_has("no frame in 200 ms")) << "the stall was not reported";
   EXPECT_GE(rig.dev->opens(), 3) << "the stalled stream was not reopened";
-  EXPECT_TRUE(rig.fatals().empty());
-  rig.stop();
-  rig.expect_every_buffer_requeued();
+  rig.finish_alive();
 }
 
 TEST(V4l2Fault, HangThatOnlyAReopenCuresIsReopened) {
@@ -292,15 +297,12 @@ TEST(V4l2Fault, HangThatOnlyAReopenCuresIsReopened) {
   rig.warm_up();
   const auto t_hang = Clock::now();
   rig.dev->stall(t_hang + std::chrono::hours(1), /*cured_by_reopen=*/true);
-  const double dt = rig.first_frame_after(t_hang, 3.0);
-  ASSERT_GE(dt, 0.0) << "a hung stream was never reopened";
-  ::testing::Test::RecordProperty("resume_ms", static_cast<int>(1e3 * dt));
+  const double dt = rig.resume_after(t_hang, "a hang only a reopen cures");
+  ASSERT_GE(dt, 0.0);
   // The hang is seen after one timeout, then the back-off; 0.1 s for the scheduling of a loaded machine.
   EXPECT_LE(dt, 1e-3 * kTimeoutMs + kBackoffS + 0.1);
   EXPECT_EQ(rig.dev->opens(), 2);
-  EXPECT_TRUE(rig.fatals().empty());
-  rig.stop();
-  rig.expect_every_buffer_requeued();
+  rig.finish_alive();
 }
 
 // --- bad buffers ---------------------------------------------------------------
@@ -309,23 +311,12 @@ TEST(V4l2Fault, BytesusedBeyondTheBufferIsDroppedAndTheStreamGoesOn) {
   Rig rig(PixelFormat::kGrey, grey);
   rig.start();
   rig.warm_up();
-  rig.pause_feeder();
   FakeFrame bad = testing::grey_frame(0);
   std::fill(bad.bytes.begin(), bad.bytes.end(), 0xFA);
   bad.bytesused = 2 * kW * kH;
-  const auto t_bad = Clock::now();
-  rig.dev->push_frame(bad);
-  ASSERT_TRUE(rig.wait_for([&] { return rig.dev->pending() == 0; }, 2.0));
-  rig.resume_feeder();
-  const double dt = rig.first_frame_after(t_bad, 2.0);
-  ASSERT_GE(dt, 0.0);
-  ::testing::Test::RecordProperty("resume_ms", static_cast<int>(1e3 * dt));
-  EXPECT_LE(dt, 1e-3 * kTimeoutMs);
+  rig.expect_dropped(bad, "bytesused 6144 exceeds the mapped length 3072");
   for (const auto& s : rig.seen()) ASSERT_FALSE(s.uniform) << "the frame with bytesused beyond its buffer was delivered";
-  EXPECT_TRUE(rig.any_trouble_has("bytesused 6144 exceeds the mapped length 3072"));
-  EXPECT_EQ(rig.dev->opens(), 1) << "a bad buffer needs no reopen";
-  rig.stop();
-  rig.expect_every_buffer_requeued();
+  rig.finish_alive();
 }
 
 std::vector<std::uint8_t> jpeg(const cv::Mat& img) {
@@ -346,23 +337,12 @@ TEST(V4l2Fault, TruncatedMjpgIsDroppedAndTheStreamGoesOn) {
   });
   rig.start();
   rig.warm_up();
-  rig.pause_feeder();
   FakeFrame cut;
   cut.bytes.assign(whole.begin(), whole.begin() + static_cast<long>(whole.size() / 2));
   cut.timestamp = testing::monotonic_now();
-  const auto t_bad = Clock::now();
-  rig.dev->push_frame(cut);
-  ASSERT_TRUE(rig.wait_for([&] { return rig.dev->pending() == 0; }, 2.0));
-  rig.resume_feeder();
-  const double dt = rig.first_frame_after(t_bad, 2.0);
-  ASSERT_GE(dt, 0.0);
-  ::testing::Test::RecordProperty("resume_ms", static_cast<int>(1e3 * dt));
-  EXPECT_LE(dt, 1e-3 * kTimeoutMs);
+  rig.expect_dropped(cut, "truncated MJPG frame");
   for (const auto& s : rig.seen()) ASSERT_NEAR(s.bottom_right, 200, 6) << "a truncated frame was delivered";
-  EXPECT_TRUE(rig.any_trouble_has("truncated MJPG frame"));
-  EXPECT_EQ(rig.dev->opens(), 1);
-  rig.stop();
-  rig.expect_every_buffer_requeued();
+  rig.finish_alive();
 }
 
 // --- another camera on replug --------------------------------------------------
@@ -382,12 +362,10 @@ TEST(V4l2Fault, AnotherCameraOnReplugIsRefusedUntilTheFirstComesBack) {
   EXPECT_TRUE(rig.fatals().empty()) << "the refusal waits for the first camera";
   const auto t_back = Clock::now();
   rig.dev->set_identity("Camera A", "usb-0000:00:14.0-1");
-  const double dt = rig.first_frame_after(t_back, 3.0);
+  const double dt = rig.resume_after(t_back, "the first camera came back");
   ASSERT_GE(dt, 0.0);
-  ::testing::Test::RecordProperty("resume_ms", static_cast<int>(1e3 * dt));
   EXPECT_LE(dt, kBackoffMaxS + 1e-3 * kTimeoutMs);
-  rig.stop();
-  rig.expect_every_buffer_requeued();
+  rig.finish_alive();
 }
 
 // --- the node's frame callback ---------------------------------------------------
@@ -401,9 +379,7 @@ TEST(V4l2Fault, ThrowingFrameCallbackIsReportedAndCaptureGoesOn) {
   rig.start();
   ASSERT_TRUE(rig.wait_for([&] { return rig.frames() >= 3; }, 2.0));
   EXPECT_TRUE(rig.any_trouble_has("processing failed"));
-  EXPECT_TRUE(rig.fatals().empty());
-  rig.stop();
-  rig.expect_every_buffer_requeued();
+  rig.finish_alive();
 }
 
 }  // namespace

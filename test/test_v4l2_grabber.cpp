@@ -28,17 +28,25 @@ using testing::kH;
 using testing::kW;
 using testing::monotonic_now;
 
-GrabberOptions options(PixelFormat pf = PixelFormat::kGrey) {
-  GrabberOptions o;
-  o.device = "/dev/fake0";
-  o.width = kW;
-  o.height = kH;
-  o.pixel_format = pf;
-  o.buffers = 4;
-  o.timeout_ms = 100;
-  o.reconnect_initial_s = 0.02;
-  o.reconnect_max_s = 0.08;
-  return o;
+GrabberOptions options(PixelFormat pf = PixelFormat::kGrey) { return testing::fake_options(pf, 100); }
+
+/// Grabs until a frame comes, at most `tries` times.
+GrabStatus grab_until_frame(Grabber& g, GrabbedFrame& f, int tries) {
+  GrabStatus s = GrabStatus::kDisconnected;
+  for (int i = 0; i < tries && s != GrabStatus::kFrame; ++i) s = g.grab(f);
+  return s;
+}
+
+/// Pushes `bad` and then a good frame tagged 9: the good one must come out of one grab(), `bad` dropped.
+void expect_dropped_then_next(const std::shared_ptr<FakeV4l2Device>& dev, Grabber& g, FakeFrame bad, GrabbedFrame& f) {
+  const int dropped = g.dropped_frames();
+  dev->push_frame(std::move(bad));
+  dev->push_frame(grey_frame(9));
+  ASSERT_EQ(g.grab(f), GrabStatus::kFrame);
+  EXPECT_EQ(f.grey.at<std::uint8_t>(2, 2), expected_pixel(9, 2, 2)) << "the bad frame was delivered";
+  EXPECT_EQ(g.dropped_frames(), dropped + 1);
+  EXPECT_EQ(dev->requeue_attempts(), dev->dequeues());
+  EXPECT_EQ(dev->held(), 0);
 }
 
 TEST(V4l2Grabber, NegotiatesTheAskedFormatAndStreams) {
@@ -178,19 +186,22 @@ TEST(V4l2Grabber, TimeoutWithoutFrames) {
   EXPECT_EQ(dev->opens(), 2);
 }
 
-TEST(V4l2Grabber, DamagedBufferIsDroppedAndRequeued) {
+TEST(V4l2Grabber, DamagedBufferAndBytesusedBeyondItAreDroppedAndRequeued) {
   auto dev = std::make_shared<FakeV4l2Device>(std::vector<FakeFormat>{{V4L2_PIX_FMT_GREY, kW, kH}});
   Grabber g(dev, options());
   g.open();
   FakeFrame bad = grey_frame(8);
   bad.error = true;
-  dev->push_frame(bad);
-  dev->push_frame(grey_frame(9));
   GrabbedFrame f;
-  ASSERT_EQ(g.grab(f), GrabStatus::kFrame);
-  EXPECT_EQ(f.grey.at<std::uint8_t>(2, 2), expected_pixel(9, 2, 2));
+  expect_dropped_then_next(dev, g, bad, f);
   EXPECT_EQ(f.buffer_index, 1);
   EXPECT_EQ(dev->queued().size(), 6u);  // 4 + both buffers back
+  EXPECT_NE(g.last_drop().find("damaged"), std::string::npos) << g.last_drop();
+
+  bad = grey_frame(8);
+  bad.bytesused = kW * kH + 1;
+  expect_dropped_then_next(dev, g, bad, f);
+  EXPECT_NE(g.last_drop().find("bytesused 3073"), std::string::npos) << g.last_drop();
 }
 
 TEST(V4l2Grabber, YuyvGivesTheLumaPlane) {
@@ -290,8 +301,7 @@ TEST(V4l2Grabber, UnplugThenReconnectWithBackoff) {
 
   dev->replug();
   dev->push_frame(grey_frame(5));
-  GrabStatus s = GrabStatus::kDisconnected;
-  for (int i = 0; i < 20 && s != GrabStatus::kFrame; ++i) s = g.grab(f);
+  const GrabStatus s = grab_until_frame(g, f, 20);
   ASSERT_EQ(s, GrabStatus::kFrame);
   EXPECT_TRUE(g.is_open());
   EXPECT_EQ(g.reconnects(), 1);
@@ -331,8 +341,7 @@ TEST(V4l2Grabber, StreamErrorOutsideTheLossSetReopens) {
   EXPECT_EQ(g.grab(f), GrabStatus::kDisconnected);
   EXPECT_NE(g.last_error().find("VIDIOC_DQBUF"), std::string::npos) << g.last_error();
   EXPECT_NE(g.last_error().find(std::strerror(EPIPE)), std::string::npos) << g.last_error();
-  GrabStatus s = GrabStatus::kDisconnected;
-  for (int i = 0; i < 20 && s != GrabStatus::kFrame; ++i) s = g.grab(f);
+  const GrabStatus s = grab_until_frame(g, f, 20);
   ASSERT_EQ(s, GrabStatus::kFrame);
   EXPECT_EQ(f.grey.at<std::uint8_t>(2, 2), expected_pixel(1, 2, 2));
   EXPECT_EQ(g.reconnects(), 1);
@@ -381,28 +390,10 @@ TEST(V4l2Grabber, HungStreamIsReopened) {
   EXPECT_EQ(g.grab(f), GrabStatus::kTimeout);
   EXPECT_EQ(g.stalls(), 1);
   EXPECT_NE(g.last_error().find("no frame in 100 ms"), std::string::npos) << g.last_error();
-  GrabStatus s = GrabStatus::kTimeout;
-  for (int i = 0; i < 5 && s != GrabStatus::kFrame; ++i) s = g.grab(f);
+  const GrabStatus s = grab_until_frame(g, f, 5);
   ASSERT_EQ(s, GrabStatus::kFrame) << "a hung stream must be reopened";
   EXPECT_EQ(f.grey.at<std::uint8_t>(4, 4), expected_pixel(6, 4, 4));
   EXPECT_EQ(dev->opens(), 2);
-}
-
-TEST(V4l2Grabber, BytesusedBeyondTheBufferIsDroppedAndRequeued) {
-  auto dev = std::make_shared<FakeV4l2Device>(std::vector<FakeFormat>{{V4L2_PIX_FMT_GREY, kW, kH}});
-  Grabber g(dev, options());
-  g.open();
-  FakeFrame bad = grey_frame(8);
-  bad.bytesused = kW * kH + 1;
-  dev->push_frame(bad);
-  dev->push_frame(grey_frame(9));
-  GrabbedFrame f;
-  ASSERT_EQ(g.grab(f), GrabStatus::kFrame);
-  EXPECT_EQ(f.grey.at<std::uint8_t>(2, 2), expected_pixel(9, 2, 2)) << "the frame with a bad bytesused was delivered";
-  EXPECT_EQ(g.dropped_frames(), 1);
-  EXPECT_NE(g.last_drop().find("bytesused 3073"), std::string::npos) << g.last_drop();
-  EXPECT_EQ(dev->requeue_attempts(), dev->dequeues());
-  EXPECT_EQ(dev->held(), 0);
 }
 
 cv::Mat two_tone() {
@@ -506,8 +497,7 @@ TEST(V4l2Grabber, AnotherCameraOnReplugIsRefused) {
   EXPECT_NE(g.last_error().find("usb-0000:00:14.0-2"), std::string::npos) << g.last_error();
 
   dev->set_identity("Camera A", "usb-0000:00:14.0-1");
-  GrabStatus s = GrabStatus::kDisconnected;
-  for (int i = 0; i < 20 && s != GrabStatus::kFrame; ++i) s = g.grab(f);
+  const GrabStatus s = grab_until_frame(g, f, 20);
   ASSERT_EQ(s, GrabStatus::kFrame);
   EXPECT_EQ(f.grey.at<std::uint8_t>(1, 1), expected_pixel(2, 1, 1));
 }
