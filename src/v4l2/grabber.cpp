@@ -185,7 +185,7 @@ void Grabber::negotiate() {
   } else if (card != card_ || bus != bus_info_) {
     std::string msg = "v4l2 device " + opt_.device + ": another camera is there now: '" + card + "' at " + bus +
                       ", expected '" + card_ + "' at " + bus_info_ +
-                      "; refused (its calibration differs); waiting for the first one";
+                      "; refused (the calibration belongs to the first); waiting for it";
     close();
     throw GrabberError(msg);
   }
@@ -283,7 +283,6 @@ void Grabber::open() {
   if (xioctl(VIDIOC_STREAMON, &type) == -1) fail("VIDIOC_STREAMON");
   streaming_ = true;
   lost_ = false;
-  vanished_ = false;
   last_error_.clear();
 }
 
