@@ -170,6 +170,7 @@ TEST(V4l2Grabber, EintrIsRetried) {
 TEST(V4l2Grabber, TimeoutWithoutFrames) {
   auto dev = std::make_shared<FakeV4l2Device>(std::vector<FakeFormat>{{V4L2_PIX_FMT_GREY, kW, kH}});
   auto o = options();
+  o.fps = 0.0;  // the device's rate, so that a short timeout is allowed
   o.timeout_ms = 60;
   Grabber g(dev, o);
   g.open();
@@ -328,6 +329,18 @@ TEST(V4l2Grabber, OptionsAreChecked) {
   auto o = options();
   o.buffers = 1;
   EXPECT_THROW(Grabber(dev, o), std::invalid_argument);
+  // A timeout shorter than two frame periods would take a healthy stream for a hung one.
+  o = options();
+  o.fps = 5.0;
+  o.timeout_ms = 399;
+  try {
+    Grabber g(dev, o);
+    ADD_FAILURE() << "timeout_ms 399 accepted at 5 fps";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("timeout_ms 399"), std::string::npos) << e.what();
+  }
+  o.timeout_ms = 400;
+  EXPECT_NO_THROW(Grabber(dev, o));
   EXPECT_EQ(fourcc_string(V4L2_PIX_FMT_YUYV), "YUYV");
 }
 

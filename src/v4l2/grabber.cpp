@@ -93,6 +93,10 @@ void GrabberOptions::validate() const {
   if (!std::isfinite(fps)) bad("fps must be finite");
   if (buffers < 2 || buffers > 32) bad("buffers must be in [2, 32], got " + std::to_string(buffers));
   if (timeout_ms <= 0) bad("timeout_ms must be positive, got " + std::to_string(timeout_ms));
+  // No frame in timeout_ms reopens the stream: a timeout within two frame periods would reopen a healthy one.
+  if (fps > 0.0 && timeout_ms < 2000.0 / fps)
+    bad("timeout_ms " + std::to_string(timeout_ms) + " is under two frame periods at " + std::to_string(fps) +
+        " fps (" + std::to_string(static_cast<int>(std::ceil(2000.0 / fps))) + " ms)");
   if (!(reconnect_initial_s > 0.0) || !(reconnect_max_s >= reconnect_initial_s))
     bad("need 0 < reconnect_initial_s <= reconnect_max_s");
   if (max_faults_without_frame < 1)

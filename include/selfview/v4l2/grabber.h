@@ -49,7 +49,7 @@ struct GrabberOptions {
   PixelFormat pixel_format = PixelFormat::kGrey;
   double fps = 30.0;          ///< requested with VIDIOC_S_PARM; <= 0: leave the device's
   int buffers = 4;            ///< mmap ring size requested (the driver may give more, >= 2 needed)
-  int timeout_ms = 1000;      ///< poll timeout of one grab()
+  int timeout_ms = 1000;      ///< poll timeout of one grab(); no frame in it reopens the stream (>= 2 frame periods)
   double reconnect_initial_s = 0.1;  ///< first back-off after a loss
   double reconnect_max_s = 2.0;      ///< back-off cap (doubles per failed reopen or fault without a frame; a frame resets it)
   /// Stream faults (an error on poll, DQBUF or QBUF) in a row without a frame between them,
