@@ -12,7 +12,7 @@ import tempfile
 import unittest
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-FILES = ["scripts/dev/results", "docs/results.md", "README.md", "bench/README.md"]
+FILES = ["scripts/dev/results", "docs/results.md", "README.md", "bench/README.md", "config/online.yaml"]
 
 
 def check(root):
