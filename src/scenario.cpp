@@ -8,6 +8,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include "selfview/lie.h"
+#include "yaml_node.h"
 
 namespace selfview {
 
@@ -79,84 +80,14 @@ DisturbanceDraw draw_disturbance(const DisturbanceCase& c, const Eigen::Vector3d
 
 namespace {
 
-/// A YAML node together with its dotted path, so every error names the key.
-class Node {
- public:
-  Node(YAML::Node n, std::string file, std::string path)
-      : n_(std::move(n)), file_(std::move(file)), path_(std::move(path)) {}
-
-  [[noreturn]] void fail(const std::string& what) const {
-    throw ScenarioError(file_ + ": key '" + path_ + "': " + what);
-  }
-  bool has(const std::string& key) const { return n_.IsMap() && n_[key]; }
-  Node operator[](const std::string& key) const {
-    if (!n_.IsMap()) fail("expected a mapping");
-    const YAML::Node c = n_[key];
-    const std::string p = path_.empty() ? key : path_ + "." + key;
-    if (!c) throw ScenarioError(file_ + ": key '" + p + "' is missing");
-    return Node(c, file_, p);
-  }
-  Node at(size_t i) const { return Node(n_[i], file_, path_ + "[" + std::to_string(i) + "]"); }
-  std::vector<std::string> keys() const {
-    if (!n_.IsMap()) fail("expected a mapping");
-    std::vector<std::string> out;
-    for (const auto& kv : n_) out.push_back(kv.first.Scalar());
-    return out;
-  }
-  size_t size() const {
-    if (!n_.IsSequence()) fail("expected a list");
-    return n_.size();
-  }
-  std::string str() const {
-    if (!n_.IsScalar()) fail("expected a scalar");
-    return n_.Scalar();
-  }
-  double number() const {
-    const std::string s = str();
-    double v = 0.0;
-    try {
-      v = n_.as<double>();  // yaml-cpp reads .nan / .inf as YAML 1.2 floats
-    } catch (const YAML::Exception&) {
-      fail("expected a number, got '" + s + "'");
-    }
-    if (!std::isfinite(v)) fail("expected a finite number, got '" + s + "'");
-    return v;
-  }
-  double positive() const {
-    const double v = number();
-    if (!(v > 0.0)) fail("expected a positive number, got " + str());
-    return v;
-  }
-  double non_negative() const {
-    const double v = number();
-    if (v < 0.0) fail("expected a number >= 0, got " + str());
-    return v;
-  }
-  int integer(int min_value) const {
-    const double v = number();
-    if (v != std::floor(v) || v < min_value || v > 1e9)
-      fail("expected a whole number >= " + std::to_string(min_value) + ", got " + str());
-    return int(v);
-  }
-  bool boolean() const {
-    try {
-      return n_.as<bool>();
-    } catch (const YAML::Exception&) {
-      fail("expected true or false, got '" + str() + "'");
-    }
-  }
-  Eigen::Vector3d vec3() const {
-    if (!n_.IsSequence() || n_.size() != 3) fail("expected a list of 3 numbers");
-    return {at(0).number(), at(1).number(), at(2).number()};
-  }
-  double number_or(const std::string& key, double fallback) const {
-    return has(key) ? (*this)[key].number() : fallback;
-  }
-
- private:
-  YAML::Node n_;
-  std::string file_, path_;
+/// Scenario errors name the file and the key (the top level as ''); a
+/// key given as null counts as present.
+struct ScenarioKeys {
+  using Error = ScenarioError;
+  static constexpr const char* kTopLevel = "";
+  static constexpr bool kNullIsMissing = false;
 };
+using Node = yaml::Node<ScenarioKeys>;
 
 CameraModel read_camera(const Node& c) {
   CameraModel cam;

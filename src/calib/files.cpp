@@ -10,13 +10,24 @@
 
 #include <Eigen/SVD>
 
-#include "yaml_reader.h"
+#include "selfview/io.h"
+#include "../yaml_node.h"
 
 namespace selfview {
 
-namespace calib_yaml {
+namespace {
 
-Reader Reader::open(const std::string& file, const std::string& what) {
+/// Calibration file errors name the file and the key (the top level as
+/// "(top level)"); a key given as null counts as missing.
+struct CalibFileKeys {
+  using Error = FileError;
+  static constexpr const char* kTopLevel = "(top level)";
+  static constexpr bool kNullIsMissing = true;
+};
+using Reader = yaml::Node<CalibFileKeys>;
+
+/// Opens and parses a file whose top level must be a mapping.
+Reader open_reader(const std::string& file, const std::string& what) {
   std::ifstream in(file);
   if (!in) throw FileError(file + ": cannot open the " + what + " file");
   YAML::Node root;
@@ -28,12 +39,6 @@ Reader Reader::open(const std::string& file, const std::string& what) {
   if (!root.IsMap()) throw FileError(file + ": expected a mapping at the top level (a " + what + " file)");
   return Reader(root, file, "");
 }
-
-}  // namespace calib_yaml
-
-namespace {
-
-using calib_yaml::Reader;
 
 /// Shortest text that reads back as the same double.
 std::string num(double v) {
@@ -171,7 +176,7 @@ void check_camera(const std::string& path, const CameraModel& c) {
 
 // ------------------------------------------------------------------ camera.yaml
 CameraFile load_camera_file(const std::string& path) {
-  const Reader top = Reader::open(path, "camera");
+  const Reader top = open_reader(path, "camera");
   top.check_version(kCalibFileVersion);
   CameraFile f;
   f.camera = read_camera_model(top);
@@ -283,7 +288,7 @@ std::vector<GripperPoint> nominal_gripper_points(const GripperFile& f) {
 }
 
 GripperFile load_gripper_file(const std::string& path) {
-  const Reader top = Reader::open(path, "gripper");
+  const Reader top = open_reader(path, "gripper");
   top.check_version(kCalibFileVersion);
   GripperFile f;
   const Reader fg = top["fingers"];
@@ -351,7 +356,7 @@ void save_gripper_file(const std::string& path, const GripperFile& f) {
 
 // ------------------------------------------------------------------ hand_eye.yaml
 HandEyeFile load_hand_eye_file(const std::string& path) {
-  const Reader top = Reader::open(path, "hand-eye");
+  const Reader top = open_reader(path, "hand-eye");
   top.check_version(kCalibFileVersion);
   HandEyeFile f;
   f.cam_from_gripper = top["cam_from_gripper"].transform();

@@ -1,9 +1,17 @@
-// Private helper of the calibration files: a YAML node with its file and
-// dotted key path, so that every error names both (FileError).
+// Private header of the file readers (the scenario reader in selfview_core,
+// the calibration files in selfview_calib): a YAML node together with its
+// file and dotted key path, so that every error names both.
+//
+// `Keys` says how a reader reports and what it counts as missing:
+//   using Error = ...;                      the exception thrown (constructed from the message)
+//   static constexpr const char* kTopLevel; how fail() names the empty path
+//   static constexpr bool kNullIsMissing;   whether `key: ~` counts as missing
 #pragma once
 
 #include <cmath>
+#include <cstddef>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Core>
@@ -11,30 +19,30 @@
 #include <Eigen/SVD>
 #include <yaml-cpp/yaml.h>
 
-#include "selfview/io.h"
+namespace selfview::yaml {
 
-namespace selfview::calib_yaml {
-
-class Reader {
+template <typename Keys>
+class Node {
  public:
-  Reader(YAML::Node n, std::string file, std::string path)
+  using Error = typename Keys::Error;
+
+  Node(YAML::Node n, std::string file, std::string path)
       : n_(std::move(n)), file_(std::move(file)), path_(std::move(path)) {}
 
-  /// Opens and parses a file whose top level must be a mapping.
-  static Reader open(const std::string& file, const std::string& what);
-
   [[noreturn]] void fail(const std::string& what) const {
-    throw FileError(file_ + ": key '" + (path_.empty() ? std::string("(top level)") : path_) + "': " + what);
+    throw Error(file_ + ": key '" + (path_.empty() ? std::string(Keys::kTopLevel) : path_) + "': " + what);
   }
-  bool has(const std::string& key) const { return n_.IsMap() && n_[key] && !n_[key].IsNull(); }
-  Reader operator[](const std::string& key) const {
+  bool has(const std::string& key) const {
+    return n_.IsMap() && n_[key] && !(Keys::kNullIsMissing && n_[key].IsNull());
+  }
+  Node operator[](const std::string& key) const {
     if (!n_.IsMap()) fail("expected a mapping");
     const YAML::Node c = n_[key];
     const std::string p = path_.empty() ? key : path_ + "." + key;
-    if (!c || c.IsNull()) throw FileError(file_ + ": key '" + p + "' is missing");
-    return Reader(c, file_, p);
+    if (!c || (Keys::kNullIsMissing && c.IsNull())) throw Error(file_ + ": key '" + p + "' is missing");
+    return Node(c, file_, p);
   }
-  Reader at(size_t i) const { return Reader(n_[i], file_, path_ + "[" + std::to_string(i) + "]"); }
+  Node at(size_t i) const { return Node(n_[i], file_, path_ + "[" + std::to_string(i) + "]"); }
   std::vector<std::string> keys() const {
     if (!n_.IsMap()) fail("expected a mapping");
     std::vector<std::string> out;
@@ -54,7 +62,7 @@ class Reader {
     const std::string s = str();
     double v = 0.0;
     try {
-      v = n_.as<double>();
+      v = n_.as<double>();  // yaml-cpp reads .nan / .inf as YAML 1.2 floats
     } catch (const YAML::Exception&) {
       fail("expected a number, got '" + s + "'");
     }
@@ -83,6 +91,9 @@ class Reader {
     } catch (const YAML::Exception&) {
       fail("expected true or false, got '" + str() + "'");
     }
+  }
+  double number_or(const std::string& key, double fallback) const {
+    return has(key) ? (*this)[key].number() : fallback;
   }
   Eigen::VectorXd numbers(int n) const {
     if (!n_.IsSequence() || int(n_.size()) != n) fail("expected a list of " + std::to_string(n) + " numbers");
@@ -122,6 +133,7 @@ class Reader {
       if (m(i, i) < 0.0) fail("a covariance has no negative diagonal entry");
     return 0.5 * (m + m.transpose());
   }
+  /// The file's `version` key must be `supported`.
   void check_version(int supported) const {
     const int v = (*this)["version"].integer(1);
     if (v != supported)
@@ -136,4 +148,4 @@ class Reader {
   std::string file_, path_;
 };
 
-}  // namespace selfview::calib_yaml
+}  // namespace selfview::yaml
