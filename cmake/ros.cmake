@@ -1,13 +1,9 @@
-# Layer 2 and 3 of issue 7: the V4L2 grabber and the node's ROS-free sources
-# (always), the conversions, the node and nodelet, launch files and rostests
-# (with catkin).
-include(${CMAKE_CURRENT_LIST_DIR}/v4l2.cmake)
-
-# The node's ROS-free parts: the simulated source, the debug drawing.
-add_library(selfview_node_parts src/node/sim_source.cpp src/node/debug_draw.cpp)
-target_link_libraries(selfview_node_parts PUBLIC selfview_detect)
-target_compile_options(selfview_node_parts PRIVATE ${SELFVIEW_WARNINGS})
-set_target_properties(selfview_node_parts PROPERTIES POSITION_INDEPENDENT_CODE ON)
+# selfview_ros: the ROS layer. Its ROS-free half, selfview_node_parts (the
+# simulated image source, the debug drawing; built and tested with plain CMake
+# too), and with catkin the conversions (include/selfview/ros, header-only),
+# the node library selfview_ros, the node and the nodelet, the rostests.
+selfview_add_library(selfview_node_parts src/node/sim_source.cpp src/node/debug_draw.cpp)
+target_link_libraries(selfview_node_parts PUBLIC selfview_detect selfview_sim PRIVATE yaml-cpp)
 if(SELFVIEW_BUILD_TESTS)
   selfview_add_gtest(test_node_parts test/test_node_parts.cpp)
   target_link_libraries(test_node_parts selfview_node_parts)
@@ -17,25 +13,26 @@ endif()
 if(SELFVIEW_ROS)
   include_directories(SYSTEM ${catkin_INCLUDE_DIRS})
   # The node's code (one class for the node and the nodelet).
-  add_library(selfview_node_lib nodes/selfview_node.cpp nodes/sources.cpp)
-  target_include_directories(selfview_node_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/nodes
+  add_library(selfview_ros nodes/selfview_node.cpp nodes/sources.cpp)
+  target_include_directories(selfview_ros PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/nodes
                              ${CATKIN_DEVEL_PREFIX}/${CATKIN_GLOBAL_INCLUDE_DESTINATION})
-  target_link_libraries(selfview_node_lib PUBLIC selfview_node_parts selfview_online selfview_calib selfview_v4l2
+  target_link_libraries(selfview_ros PUBLIC selfview_node_parts selfview_online selfview_calib selfview_v4l2
                         ${catkin_LIBRARIES})
-  add_dependencies(selfview_node_lib ${PROJECT_NAME}_gencfg)
-  target_compile_options(selfview_node_lib PRIVATE ${SELFVIEW_WARNINGS})
-  set_target_properties(selfview_node_lib PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  add_dependencies(selfview_ros ${PROJECT_NAME}_gencfg)
+  target_compile_options(selfview_ros PRIVATE ${SELFVIEW_WARNINGS})
+  set_target_properties(selfview_ros PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
   add_executable(selfview_node nodes/main.cpp)
-  target_link_libraries(selfview_node selfview_node_lib)
+  target_link_libraries(selfview_node selfview_ros)
   add_library(selfview_nodelet nodes/nodelet.cpp)
-  target_link_libraries(selfview_nodelet selfview_node_lib)
+  target_link_libraries(selfview_nodelet selfview_ros)
 
-  install(TARGETS selfview_node selfview_nodelet selfview_node_lib selfview_node_parts selfview_v4l2
+  install(TARGETS selfview_node selfview_nodelet selfview_ros selfview_node_parts selfview_sim
     ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
     LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
     RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
   install(FILES nodelet_plugins.xml DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
+  install(DIRECTORY cfg urdf DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
   catkin_install_python(PROGRAMS scripts/demo_evaluator.py scripts/fake_joint_states.py scripts/static_tf.py
     DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
@@ -53,7 +50,4 @@ if(SELFVIEW_ROS)
     add_rostest(test/rostest/nodelet_sim.test)
     add_rostest(test/rostest/topic_source.test)
   endif()
-endif()
-if(SELFVIEW_ROS)
-  install(DIRECTORY cfg urdf DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 endif()

@@ -1,17 +1,16 @@
-# Layer 2: the V4L2 grabber (libv4l2), ROS-free, tested against a fake device.
+# selfview_v4l2: the V4L2 grabber (libv4l2), independent of the other
+# layers, tested against a fake device.
 find_library(SELFVIEW_LIBV4L2 v4l2)
 find_path(SELFVIEW_LIBV4L2_INCLUDE libv4l2.h)
 if(NOT SELFVIEW_LIBV4L2 OR NOT SELFVIEW_LIBV4L2_INCLUDE)
   message(FATAL_ERROR "selfview: libv4l2 not found (install libv4l-dev)")
 endif()
-add_library(selfview_v4l2 src/v4l2/grabber.cpp src/v4l2/libv4l2_device.cpp)
-target_include_directories(selfview_v4l2 PUBLIC
-  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
+selfview_add_library(selfview_v4l2 src/v4l2/grabber.cpp src/v4l2/libv4l2_device.cpp)
 target_include_directories(selfview_v4l2 SYSTEM PRIVATE ${SELFVIEW_LIBV4L2_INCLUDE})
 target_link_libraries(selfview_v4l2 PUBLIC ${OpenCV_LIBS} PRIVATE ${SELFVIEW_LIBV4L2})
 target_include_directories(selfview_v4l2 SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
-target_compile_options(selfview_v4l2 PRIVATE ${SELFVIEW_WARNINGS})
-set_target_properties(selfview_v4l2 PROPERTIES POSITION_INDEPENDENT_CODE ON)
+list(APPEND SELFVIEW_PRODUCT_LIBRARIES selfview_v4l2)
+list(APPEND SELFVIEW_PRODUCT_HEADER_DIRS v4l2)
 
 option(SELFVIEW_V4L2_HARDWARE_TEST "Build test_v4l2_hardware against a real camera (SELFVIEW_V4L2_DEVICE)" OFF)
 if(SELFVIEW_BUILD_TESTS)

@@ -1,4 +1,4 @@
-// Off-line calibration (issue #5): Jacobians, camera calibration against
+// Off-line calibration: Jacobians, camera calibration against
 // OpenCV and ViSP on the same detections, OpenCV's sample chessboard images,
 // the CLI end to end on rendered images, bad inputs, and a short accuracy run.
 #include <gtest/gtest.h>
@@ -16,7 +16,7 @@
 #include "../src/calib/costs.h"
 #include "paper_scenario.h"
 #include "selfview/calib/camera_calib.h"
-#include "selfview/calib/evaluate_offline.h"
+#include "selfview/eval/evaluate_offline.h"
 #include "selfview/calib/files.h"
 #include "selfview/calib/hand_eye.h"
 #include "selfview/detect/plate.h"

@@ -1,5 +1,5 @@
-// Fingertip corner extraction on rendered images (image front-end issue).
-// The issue's accuracy target (rms <= 0.05 px, nothing visible off by more
+// Fingertip corner extraction on rendered images.
+// The accuracy target (rms <= 0.05 px, nothing visible off by more
 // than 0.5 px): on-line frames meet it (0.041-0.046 px rms, worst 0.16 px);
 // the PCC image meets the worst case (0.19 px) and is at the rms only within
 // the seeds' spread (0.049-0.056 px, 8-15% of its corners refused). The
@@ -17,7 +17,7 @@
 #include <nlohmann/json.hpp>
 
 #include "selfview/detect/corners.h"
-#include "selfview/detect/evaluate_corners.h"
+#include "selfview/eval/evaluate_corners.h"
 #include "selfview/sim/self_viewing.h"
 #include "paper_scenario.h"
 
@@ -88,7 +88,7 @@ TEST(Corners, OnlineFramesAccuracyRegressionGuard) {
   EXPECT_EQ(exact.false_visible, 0);
   EXPECT_EQ(exact.missed, 0);
   EXPECT_LT(exact.rms(), 0.055);  // the target 0.05: 0.051 on these 12 frames, 0.043-0.045 px over 40
-  EXPECT_LT(exact.worst, 0.5);    // the issue's limit holds on on-line frames
+  EXPECT_LT(exact.worst, 0.5);    // the limit holds on on-line frames
   // A prediction tens of pixels off is recovered by the widening search.
   const Errors stale = measure(true, true, 12, 21);
   EXPECT_EQ(stale.false_visible, 0);
@@ -104,7 +104,7 @@ TEST(Corners, PccFramesAccuracyRegressionGuard) {
   EXPECT_EQ(exact.false_visible, 0);
   EXPECT_GE(exact.n, 60);         // of 72
   EXPECT_LT(exact.rms(), 0.055);  // 0.046 on these 12 frames, 0.046-0.047 px over 40; the target is 0.05
-  EXPECT_LT(exact.worst, 0.5);    // the issue's limit
+  EXPECT_LT(exact.worst, 0.5);    // the 0.5 px limit
 }
 
 TEST(Corners, PredictedUncertaintyFollowsTheEvidence) {
@@ -219,7 +219,7 @@ TEST(Corners, AcquisitionFindsTheFingertipsWithoutAPositionPrediction) {
       if (!obs[k].visible) continue;
       ++found;
       EXPECT_TRUE(f.truth.corners[k].visible) << obs[k].name;
-      // On-line within the issue's 0.5 px; PCC frames (discs beside the corners) within 1 px: open.
+      // On-line within 0.5 px; PCC frames (discs beside the corners) within 1 px: open.
       EXPECT_LT((obs[k].px - f.truth.corners[k].px).norm(), i < 2 ? 0.5 : 1.0) << "frame " << i << " " << obs[k].name;
     }
   }
@@ -294,7 +294,7 @@ TEST(CornerEvaluation, ReportsCornersAndDiscsAgainstTheTruth) {
   for (const CornerStats& r : ev.disc_rows) {
     EXPECT_EQ(r.invented, 0) << r.label;              // a disc with a hidden rim is never reported
     EXPECT_GE(r.found, 0.9 * r.truth_visible) << r.label;
-    EXPECT_LT(r.rms_px, 0.03) << r.label;             // the issue's disc target
+    EXPECT_LT(r.rms_px, 0.03) << r.label;             // the disc target
   }
   const nlohmann::json j = to_json(ev);
   EXPECT_EQ(j["discs"].size(), 2u);

@@ -4,7 +4,7 @@
 #include <filesystem>
 #include <fstream>
 
-#include "selfview/evaluate.h"
+#include "selfview/eval/evaluate_points.h"
 
 using namespace selfview;
 
@@ -13,7 +13,7 @@ const std::string kPaper = std::string(SELFVIEW_SOURCE_DIR) + "/config/scenarios
 }
 
 TEST(EvaluatePoints, IteratedFourPointUpdateIsWithinTenPercentOfTheCrlb) {
-  // The foundation issue's acceptance figure: 2000 trials, both cases, every axis.
+  // The acceptance figure: 2000 trials, both cases, every axis.
   const Scenario s = load_scenario(kPaper);
   EvaluationOptions o;
   o.trials = 2000;

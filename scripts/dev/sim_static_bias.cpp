@@ -6,7 +6,7 @@
 //
 // Build against the catkin workspace (scripts/lib.sh build_catkin) and run:
 //   L=build/ws/devel/lib; g++ -O2 -std=c++17 scripts/dev/sim_static_bias.cpp -Iinclude -I/usr/include/eigen3 \
-//     -I/usr/include/opencv4 -L$L -Wl,-rpath,$PWD/$L -lselfview_node_parts -lselfview_online -lselfview_calib \
+//     -I/usr/include/opencv4 -L$L -Wl,-rpath,$PWD/$L -lselfview_node_parts -lselfview_sim -lselfview_online -lselfview_calib \
 //     -lselfview_detect -lselfview_core -lopencv_core -lyaml-cpp -o build/sim_static_bias
 //   build/sim_static_bias config/scenarios/paper.yaml test/rostest/rostest_timeline.yaml T_S FRAMES [SUPERSAMPLES [SIDE_LINES [FLOOR_PX]]]
 // SUPERSAMPLES 0: the node's default; SIDE_LINES 0 turns OnlineOptions::use_side_lines off (default

@@ -6,27 +6,26 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <random>
+#include <fstream>
 #include <iostream>
 #include <optional>
+#include <random>
 #include <string>
 
 #include <CLI/CLI.hpp>
-
-#include "commands.h"
-#include "selfview/evaluate.h"
-#include "selfview/calib/evaluate_offline.h"
-#include "selfview/online/evaluate_images.h"
-#include "selfview/io.h"
-#include "selfview/scenario.h"
-#include "selfview/detect/corners.h"
-#include "selfview/detect/evaluate_corners.h"
-#include "selfview/detect/plate.h"
-#include "selfview/sim/self_viewing.h"
-
-#include <fstream>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+
+#include "commands.h"
+#include "selfview/detect/corners.h"
+#include "selfview/detect/plate.h"
+#include "selfview/eval/evaluate_corners.h"
+#include "selfview/eval/evaluate_images.h"
+#include "selfview/eval/evaluate_offline.h"
+#include "selfview/eval/evaluate_points.h"
+#include "selfview/io.h"
+#include "selfview/scenario.h"
+#include "selfview/sim/self_viewing.h"
 
 namespace {
 

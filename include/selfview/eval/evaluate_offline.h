@@ -1,4 +1,4 @@
-// Accuracy of the off-line calibration on rendered images (issue #5):
+// Accuracy of the off-line calibration on rendered images:
 // `selfview evaluate SCENARIO --mode offline`. Each trial renders, with the
 // scenario's imaging effects and its own seed, several plate-only views and
 // one PCC image (random gripper turn and offset on the plate), then

@@ -1,4 +1,4 @@
-#include "selfview/detect/evaluate_corners.h"
+#include "selfview/eval/evaluate_corners.h"
 
 #include <cmath>
 #include <cstdio>

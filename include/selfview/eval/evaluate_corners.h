@@ -1,6 +1,6 @@
 // Accuracy of the fingertip corner extractor on rendered images against the
 // renderer's ground truth, and how it degrades with blur, noise and
-// occlusion (image front-end issue). `selfview evaluate SCENARIO --mode corners`.
+// occlusion. `selfview evaluate SCENARIO --mode corners`.
 #pragma once
 
 #include <cstdint>

@@ -5,12 +5,12 @@
 //   2. disturb the camera as the case says, render the on-line frame(s);
 //   3. extract the corners predicted from the reference and run every method
 //      through the OnlineCalibrator: the points mode's methods (3P/4P/5P-U:
-//      the paper's eq 17 + eq 13, -E exact, -I iterated; evaluate.h
+//      the paper's eq 17 + eq 13, -E exact, -I iterated; evaluate_points.h
 //      default_methods), 4P-R / 5P-R (recalibration by ViSP exterior
 //      orientation), and 4P-F / 6P-F (iterated and filtered over K frames);
 //   4. compare each method's TCP with the ground truth, and with the paper's
 //      own reference: the off-line PCC repeated on the disturbed camera.
-// The report has the JSON shape of the points mode (evaluate.h to_json),
+// The report has the JSON shape of the points mode (evaluate_points.h to_json),
 // with the CRLB for the corner noise measured on these frames (rms of the
 // extracted corners against the renderer's truth, per image axis).
 #pragma once
@@ -21,7 +21,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "selfview/evaluate.h"
+#include "selfview/eval/evaluate_points.h"
 #include "selfview/scenario.h"
 
 namespace selfview::online {
@@ -63,7 +63,7 @@ struct ImageEvaluation {
 
 ImageEvaluation evaluate_images(const Scenario& s, const ImageEvaluationOptions& options = {});
 
-/// to_json(truth) of evaluate.h, plus "against_paper_reference" (the same
+/// to_json(truth) of evaluate_points.h, plus "against_paper_reference" (the same
 /// per-case method statistics), "offline", "corner_noise" and "targets".
 nlohmann::json to_json(const ImageEvaluation& e);
 std::string format_table(const ImageEvaluation& e);

@@ -1,12 +1,14 @@
-#include "selfview/online/evaluate_images.h"
+#include "selfview/eval/evaluate_images.h"
 
 #include <cmath>
 #include <cstdio>
+#include <iostream>
 #include <random>
 #include <sstream>
 
 #include "selfview/detect/corners.h"
 #include "selfview/differential.h"
+#include "selfview/io.h"
 #include "selfview/online/calibrator.h"
 #include "selfview/online/offline.h"
 #include "selfview/sim/self_viewing.h"
@@ -301,7 +303,7 @@ nlohmann::json to_json(const ImageEvaluation& e) {
   j["filter_frames"] = e.filter_frames;
   j["offline"] = {{"tcp_error_mm",
                    {e.offline_tcp_error_m.x() * 1e3, e.offline_tcp_error_m.y() * 1e3, e.offline_tcp_error_m.z() * 1e3}},
-                  {"method", "calibrate_hand_eye (issue 5, joint estimate) on one rendered PCC image, "
+                  {"method", "calibrate_hand_eye (joint estimate) on one rendered PCC image, "
                              "camera model as calibrated"}};
   for (size_t i = 0; i < j["cases"].size(); ++i) {
     j["cases"][i]["against_paper_reference"] = ref["cases"][i]["methods"];
@@ -350,14 +352,6 @@ std::string format_table(const ImageEvaluation& e) {
   }
   return o.str();
 }
-
-}  // namespace selfview::online
-
-#include <iostream>
-
-#include "selfview/io.h"
-
-namespace selfview::online {
 
 int run_evaluate_images(const Scenario& s, std::optional<int> trials, std::optional<std::uint64_t> seed,
                         const std::string& json_out, bool quiet) {

@@ -1,4 +1,4 @@
-#include "selfview/evaluate.h"
+#include "selfview/eval/evaluate_points.h"
 
 #include <cmath>
 #include <cstdio>

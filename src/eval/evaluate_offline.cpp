@@ -1,4 +1,4 @@
-#include "selfview/calib/evaluate_offline.h"
+#include "selfview/eval/evaluate_offline.h"
 
 #include <cmath>
 #include <limits>
