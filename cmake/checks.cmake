@@ -41,4 +41,10 @@ if(SELFVIEW_BUILD_TESTS AND NOT SELFVIEW_ROS)
   set_tests_properties(product_headers_rejects_json PROPERTIES
     PASS_REGULAR_EXPRESSION "leaks_json.h: includes nlohmann-json")
 
+  # examples/: built against the installed package (product layers only) and
+  # run on rendered frames.
+  add_test(NAME example_installed
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/test/example_installed.sh ${CMAKE_CURRENT_BINARY_DIR}
+            $<TARGET_FILE:selfview> ${CMAKE_CURRENT_SOURCE_DIR})
+  set_tests_properties(example_installed PROPERTIES TIMEOUT 900)
 endif()
