@@ -3,6 +3,11 @@
 selfview_add_library(selfview_detect
   src/detect/plate.cpp
   src/detect/corners.cpp
+  src/detect/corners_scan.cpp
+  src/detect/corners_edge.cpp
+  src/detect/corners_line.cpp
+  src/detect/corners_side.cpp
+  src/detect/corners_acquire.cpp
   src/detect/corner_models_gripper.cpp)
 target_link_libraries(selfview_detect PUBLIC selfview_core ${OpenCV_LIBS})
 target_include_directories(selfview_detect SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
