@@ -132,6 +132,22 @@ std::optional<MotionEstimate> refine_with_lines(const CameraModel& cam, const st
   return std::nullopt;
 }
 
+/// The robust corner fit: the motion from the base and what it used.
+struct CornerFit {
+  MotionEstimate fit;
+  std::vector<size_t> idx;         ///< the corners used
+  double opening = 0.0;            ///< the jaw opening (estimated when joint)
+  std::vector<Eigen::Vector3d> g;  ///< the gripper points at that opening
+  std::string hold_reason;         ///< not empty: no fit, hold
+};
+
+/// The used corners: their points in the base camera frame and in the
+/// gripper frame, and their pixels.
+struct UsedCorners {
+  std::vector<Eigen::Vector3d> in_base, in_gripper;
+  std::vector<Eigen::Vector2d> px;
+};
+
 }  // namespace
 
 struct OnlineCalibrator::Impl {
@@ -184,7 +200,29 @@ struct OnlineCalibrator::Impl {
     return out;
   }
 
+  /// One frame's corners to the published result: the steps below in order.
   OnlineResult solve(std::vector<detect::CornerObservation> corners, double stamp, std::optional<double> jaw_given);
+  /// Gate 1: a corner farther than max_prediction_offset_px from its
+  /// prediction by the current estimate is not used.
+  void gate_by_prediction(const std::vector<Eigen::Vector3d>& g, std::vector<detect::CornerObservation>* corners) const;
+  /// Gate 2 and the robust fit of the motion from the base (eq 17's
+  /// unknowns, Gauss-Newton; with the jaw opening when `joint`).
+  CornerFit fit_corners(std::vector<detect::CornerObservation>* corners, CornerFit f, bool joint,
+                        const IterationOptions& io, OnlineResult* r) const;
+  /// The mode from the fitted motion relative to the base, eq 14 against the
+  /// update / recalibration limits (with hysteresis).
+  bool choose_recalibration(const MotionEstimate& fit, size_t corners_used, OnlineResult* r) const;
+  /// Recalibration by exterior orientation (pose.h), refined with the side
+  /// lines; moves the base. False (and `why`) when it fails.
+  bool recalibrate(const UsedCorners& u, const std::vector<detect::CornerObservation>& corners,
+                   const CornerFit& f, const LineMotionOptions& lo, OnlineResult* r, Eigen::Isometry3d* measured,
+                   Matrix6d* cov, std::string* why);
+  /// The differential update (eq 17 with eq 13, its exact form, or the
+  /// iterated fit), through the filter when on. False (and `why`) when eq 17 fails.
+  bool update(const UsedCorners& u, const CornerFit& f, const Matrix6d& points_only_cov, double stamp,
+              OnlineResult* r, Eigen::Isometry3d* measured, Matrix6d* cov, std::string* why);
+  /// The new estimate, its covariance and eq 14 relative to the reference.
+  OnlineResult publish(OnlineResult r, const Eigen::Isometry3d& measured, const Matrix6d& cov, double stamp);
   OnlineResult hold(OnlineResult r, const std::string& why, double stamp);
   bool filter(const Measurement& m, double stamp, Measurement* out);
 };
@@ -354,12 +392,63 @@ OnlineResult OnlineCalibrator::Impl::solve(std::vector<detect::CornerObservation
   if (jaw_given && !(std::isfinite(*jaw_given) && *jaw_given > 0.0))
     throw std::invalid_argument("on-line calibrator: the jaw opening must be finite and > 0, got " +
                                 std::to_string(*jaw_given));
-  double opening = opening_for(jaw_given);
-  std::vector<Eigen::Vector3d> g = points_for_opening(points, fingers.opening_m, opening);
+  CornerFit f;
+  f.opening = opening_for(jaw_given);
+  f.g = points_for_opening(points, fingers.opening_m, f.opening);
+  gate_by_prediction(f.g, &corners);
 
-  // Gate 1: consistent with the prediction from the current estimate.
-  for (size_t i = 0; i < corners.size(); ++i) {
-    auto& c = corners[i];
+  IterationOptions io;
+  io.sigma_px = opt.sigma_px;
+  const bool joint = opt.estimate_jaw_opening && !jaw_given;
+  f = fit_corners(&corners, std::move(f), joint, io, &r);
+  r.corners = corners;
+  r.jaw_opening_m = f.opening;
+  if (!f.hold_reason.empty()) return hold(r, f.hold_reason, stamp);
+  if (joint) opening_estimate = f.opening;
+  if (f.fit.residual_rms_px > opt.max_residual_px)
+    return hold(r, "corners inconsistent with the gripper model (rms " + std::to_string(f.fit.residual_rms_px) + " px)",
+                stamp);
+
+  UsedCorners u;
+  for (size_t i : f.idx) {
+    u.in_base.push_back(base * f.g[i]);
+    u.in_gripper.push_back(f.g[i]);
+    u.px.push_back(corners[i].px);
+  }
+  // The side lines (non-coplanar evidence) in the motion, after the corner
+  // gates and at the opening they found.
+  LineMotionOptions lo;
+  lo.iteration = io;
+  lo.line_floor_px = opt.side_line_floor_px;
+  if (!(lo.iteration.sigma_px > 0.0)) {
+    const double n2 = 2.0 * double(f.idx.size());
+    lo.iteration.sigma_px = std::max(1e-3, f.fit.residual_rms_px * std::sqrt(n2 / std::max(1.0, n2 - 6.0)));
+  }
+  const Matrix6d points_only_cov = f.fit.covariance;
+  if (opt.use_side_lines) {
+    int used = 0;
+    const auto with = refine_with_lines(cam, u.in_base, u.px, side_lines(corners, f.idx, f.g, base), lo,
+                                        f.fit.cam_new_from_cam, opt.max_side_line_residual_px, &used);
+    if (with) {
+      f.fit = *with;
+      r.side_lines_used = used;
+    }
+  }
+
+  Eigen::Isometry3d measured;
+  Matrix6d cov = f.fit.covariance;
+  std::string why;
+  const bool ok = choose_recalibration(f.fit, f.idx.size(), &r)
+                      ? recalibrate(u, corners, f, lo, &r, &measured, &cov, &why)
+                      : update(u, f, points_only_cov, stamp, &r, &measured, &cov, &why);
+  if (!ok) return hold(r, why, stamp);
+  return publish(r, measured, cov, stamp);
+}
+
+void OnlineCalibrator::Impl::gate_by_prediction(const std::vector<Eigen::Vector3d>& g,
+                                                std::vector<detect::CornerObservation>* corners) const {
+  for (size_t i = 0; i < corners->size(); ++i) {
+    auto& c = (*corners)[i];
     if (!c.visible) continue;
     const auto p = project(cam, estimate * g[i]);
     const double off = p ? (*p - c.px).norm() : std::numeric_limits<double>::infinity();
@@ -368,48 +457,47 @@ OnlineResult OnlineCalibrator::Impl::solve(std::vector<detect::CornerObservation
       c.reason = "gated: " + std::to_string(off) + " px from its prediction";
     }
   }
+}
+
+CornerFit OnlineCalibrator::Impl::fit_corners(std::vector<detect::CornerObservation>* corners, CornerFit f,
+                                              bool joint, const IterationOptions& io, OnlineResult* r) const {
   auto usable = [&]() {
     std::vector<size_t> idx;
-    for (size_t i = 0; i < corners.size(); ++i)
-      if (corners[i].visible) idx.push_back(i);
+    for (size_t i = 0; i < corners->size(); ++i)
+      if ((*corners)[i].visible) idx.push_back(i);
     return idx;
   };
-
-  IterationOptions io;
-  io.sigma_px = opt.sigma_px;
-  const bool joint = opt.estimate_jaw_opening && !jaw_given;
-  // Gate 2 and the robust fit: Gauss-Newton from the current estimate; drop
-  // the worst corner while it is off by more than max_reprojection_px and
-  // enough remain to judge (>= 5: four points leave only 2 redundant equations).
-  MotionEstimate fit;
-  std::vector<size_t> idx;
+  // Gauss-Newton from the current estimate; drop the worst corner while it
+  // is off by more than max_reprojection_px and enough remain to judge (>= 5:
+  // four points leave only 2 redundant equations).
+  MotionEstimate& fit = f.fit;
   for (;;) {
-    idx = usable();
-    r.corners_used = int(idx.size());
+    f.idx = usable();
+    const std::vector<size_t>& idx = f.idx;
+    r->corners_used = int(idx.size());
     if (int(idx.size()) < opt.min_corners) {
-      r.corners = corners;
-      r.jaw_opening_m = opening;
-      return hold(r, std::to_string(idx.size()) + " usable corners (need " + std::to_string(opt.min_corners) + ")",
-                  stamp);
+      f.hold_reason =
+          std::to_string(idx.size()) + " usable corners (need " + std::to_string(opt.min_corners) + ")";
+      return f;
     }
     std::vector<Eigen::Vector3d> in_base;
     std::vector<Eigen::Vector2d> px;
     std::vector<GripperPoint> sub;
     for (size_t i : idx) {
-      in_base.push_back(base * g[i]);
-      px.push_back(corners[i].px);
+      in_base.push_back(base * f.g[i]);
+      px.push_back((*corners)[i].px);
       sub.push_back(points[i]);
     }
     const Eigen::Isometry3d start = estimate * base.inverse();
     if (joint && idx.size() >= 4) {
       const MotionOpeningEstimate mo =
-          refine_motion_and_opening(cam, base, sub, fingers.opening_m, px, start, opening, io);
+          refine_motion_and_opening(cam, base, sub, fingers.opening_m, px, start, f.opening, io);
       fit = mo.motion;
       if (fit.ok() && std::isfinite(mo.opening_m) && mo.opening_m > 0.0) {
-        opening = mo.opening_m;
-        g = points_for_opening(points, fingers.opening_m, opening);
+        f.opening = mo.opening_m;
+        f.g = points_for_opening(points, fingers.opening_m, f.opening);
         in_base.clear();
-        for (size_t i : idx) in_base.push_back(base * g[i]);
+        for (size_t i : idx) in_base.push_back(base * f.g[i]);
       } else {
         // The opening is not observable from these corners (e.g. ill-conditioned
         // with the rectangle alone at this view): keep the last one.
@@ -421,11 +509,10 @@ OnlineResult OnlineCalibrator::Impl::solve(std::vector<detect::CornerObservation
       if (fit.status == MotionStatus::kNotConverged) fit.status = MotionStatus::kOk;  // settled to rounding
     }
     if (!fit.ok()) {
-      r.corners = corners;
-      r.jaw_opening_m = opening;
-      return hold(r, std::string("degenerate corners: ") + selfview::to_string(fit.status), stamp);
+      f.hold_reason = std::string("degenerate corners: ") + selfview::to_string(fit.status);
+      return f;
     }
-    if (idx.size() < 5) break;
+    if (idx.size() < 5) return f;
     // Leave one out: each corner against the pose the others give (a bad
     // corner pulls the joint fit towards itself and hides in its residual).
     size_t worst = 0;
@@ -441,112 +528,100 @@ OnlineResult OnlineCalibrator::Impl::solve(std::vector<detect::CornerObservation
       const double e = p ? (*p - px[k]).norm() : std::numeric_limits<double>::infinity();
       if (e > worst_err) worst_err = e, worst = k;
     }
-    if (worst_err <= opt.max_reprojection_px) break;
-    auto& bad = corners[idx[worst]];
+    if (worst_err <= opt.max_reprojection_px) return f;
+    auto& bad = (*corners)[idx[worst]];
     bad.visible = false;
     bad.reason = "gated: " + std::to_string(worst_err) + " px from the pose of the other corners";
   }
-  r.corners = corners;
-  r.jaw_opening_m = opening;
-  if (joint) opening_estimate = opening;
-  if (fit.residual_rms_px > opt.max_residual_px)
-    return hold(r, "corners inconsistent with the gripper model (rms " + std::to_string(fit.residual_rms_px) + " px)",
-                stamp);
+}
 
-  std::vector<Eigen::Vector3d> in_base, gsub;
-  std::vector<Eigen::Vector2d> px;
-  for (size_t i : idx) {
-    in_base.push_back(base * g[i]);
-    gsub.push_back(g[i]);
-    px.push_back(corners[i].px);
-  }
-  // The side lines (non-coplanar evidence) in the motion, after the corner
-  // gates and at the opening they found.
-  LineMotionOptions lo;
-  lo.iteration = io;
-  lo.line_floor_px = opt.side_line_floor_px;
-  if (!(lo.iteration.sigma_px > 0.0)) {
-    const double n2 = 2.0 * double(idx.size());
-    lo.iteration.sigma_px = std::max(1e-3, fit.residual_rms_px * std::sqrt(n2 / std::max(1.0, n2 - 6.0)));
-  }
-  const Matrix6d points_only_cov = fit.covariance;
-  if (opt.use_side_lines) {
-    int used = 0;
-    const auto with = refine_with_lines(cam, in_base, px, side_lines(corners, idx, g, base), lo, fit.cam_new_from_cam,
-                                        opt.max_side_line_residual_px, &used);
-    if (with) {
-      fit = *with;
-      r.side_lines_used = used;
-    }
-  }
-  // The mode, from the (accurate) fitted motion relative to the base, eq 14.
+bool OnlineCalibrator::Impl::choose_recalibration(const MotionEstimate& fit, size_t corners_used,
+                                                  OnlineResult* r) const {
   const double step_delta = deg(fit.delta()), step_d = fit.d() * 1e3;
-  r.step_delta_deg = step_delta;
-  r.step_d_mm = step_d;
+  r->step_delta_deg = step_delta;
+  r->step_d_mm = step_d;
   const bool beyond = step_delta > opt.recalibrate_limit_deg || step_d > opt.recalibrate_limit_mm;
   const bool within = step_delta <= opt.update_limit_deg && step_d <= opt.update_limit_mm;
-  bool recalibrate = beyond || (!within && last_was_recalibration);
-  if (recalibrate && int(idx.size()) < opt.min_recalibration_corners) {
-    recalibrate = false;
-    r.reason = "beyond the update limits but only " + std::to_string(idx.size()) +
-               " corners for a recalibration: updated";
+  bool recal = beyond || (!within && last_was_recalibration);
+  if (recal && int(corners_used) < opt.min_recalibration_corners) {
+    recal = false;
+    r->reason = "beyond the update limits but only " + std::to_string(corners_used) +
+                " corners for a recalibration: updated";
   }
+  return recal;
+}
 
-  Eigen::Isometry3d measured;
-  Matrix6d cov = fit.covariance;
-  if (recalibrate) {
-    PoseOptions po;
-    po.sigma_px = opt.sigma_px;
-    const PoseResult pr = solve_pose(cam, gsub, px, opt.recalibration_method, po);
-    if (!pr.ok) return hold(r, "recalibration failed: " + pr.reason, stamp);
-    measured = pr.cam_from_model;
-    if (pr.covariance.allFinite()) cov = pr.covariance;
-    if (opt.use_side_lines) {
-      // Refine the exterior orientation with the side lines (in the gripper frame).
-      int used = 0;
-      const auto with = refine_with_lines(cam, gsub, px, side_lines(corners, idx, g, Eigen::Isometry3d::Identity()), lo,
-                                          measured, opt.max_side_line_residual_px, &used);
-      if (with) {
-        measured = with->cam_new_from_cam;
-        cov = with->covariance;
-        r.side_lines_used = used;
-      }
-    }
-    base = measured;
-    filter_active = false;
-    r.mode = OnlineMode::kRecalibrate;
-    r.reason = "drift " + std::to_string(step_delta) + " deg, " + std::to_string(step_d) +
-               " mm beyond the update limits: recalibrated";
-    r.residual_px = pr.rms_px;
-    last_was_recalibration = true;
-  } else {
-    Measurement m;
-    switch (opt.update_method) {
-      case UpdateMethod::kIterated: m.motion = fit.cam_new_from_cam; break;
-      case UpdateMethod::kFirstOrder:
-      case UpdateMethod::kExact: {
-        const MotionEstimate lin = solve_differential_motion(cam, in_base, px);
-        if (!lin.ok()) return hold(r, std::string("eq 17: ") + selfview::to_string(lin.status), stamp);
-        cov = points_only_cov;  // the paper's updates use the corners only
-        if (opt.update_method == UpdateMethod::kExact) {
-          m.motion = update_exact(lin.xi, base) * base.inverse();
-        } else {
-          // Eq 13 as it stands: the rotation block is not orthonormal.
-          m.motion.matrix() = update_first_order(lin.xi, base.matrix()) * base.inverse().matrix();
-        }
-        break;
-      }
-    }
-    m.covariance = cov;
-    Measurement used = m;
-    r.filtered = opt.filter && filter(m, stamp, &used);
-    measured = used.motion * base;
-    cov = used.covariance;
-    r.mode = OnlineMode::kUpdate;
-    double mx = 0.0;
-    reprojection_error(cam, measured, gsub, px, &r.residual_px, &mx);
-    last_was_recalibration = false;
+bool OnlineCalibrator::Impl::recalibrate(const UsedCorners& u, const std::vector<detect::CornerObservation>& corners,
+                                         const CornerFit& f, const LineMotionOptions& lo, OnlineResult* r,
+                                         Eigen::Isometry3d* measured, Matrix6d* cov, std::string* why) {
+  PoseOptions po;
+  po.sigma_px = opt.sigma_px;
+  const PoseResult pr = solve_pose(cam, u.in_gripper, u.px, opt.recalibration_method, po);
+  if (!pr.ok) {
+    *why = "recalibration failed: " + pr.reason;
+    return false;
   }
+  *measured = pr.cam_from_model;
+  if (pr.covariance.allFinite()) *cov = pr.covariance;
+  if (opt.use_side_lines) {
+    // Refine the exterior orientation with the side lines (in the gripper frame).
+    int used = 0;
+    const auto with = refine_with_lines(cam, u.in_gripper, u.px,
+                                        side_lines(corners, f.idx, f.g, Eigen::Isometry3d::Identity()), lo, *measured,
+                                        opt.max_side_line_residual_px, &used);
+    if (with) {
+      *measured = with->cam_new_from_cam;
+      *cov = with->covariance;
+      r->side_lines_used = used;
+    }
+  }
+  base = *measured;
+  filter_active = false;
+  r->mode = OnlineMode::kRecalibrate;
+  r->reason = "drift " + std::to_string(r->step_delta_deg) + " deg, " + std::to_string(r->step_d_mm) +
+              " mm beyond the update limits: recalibrated";
+  r->residual_px = pr.rms_px;
+  last_was_recalibration = true;
+  return true;
+}
+
+bool OnlineCalibrator::Impl::update(const UsedCorners& u, const CornerFit& f, const Matrix6d& points_only_cov,
+                                    double stamp, OnlineResult* r, Eigen::Isometry3d* measured, Matrix6d* cov,
+                                    std::string* why) {
+  Measurement m;
+  switch (opt.update_method) {
+    case UpdateMethod::kIterated: m.motion = f.fit.cam_new_from_cam; break;
+    case UpdateMethod::kFirstOrder:
+    case UpdateMethod::kExact: {
+      const MotionEstimate lin = solve_differential_motion(cam, u.in_base, u.px);
+      if (!lin.ok()) {
+        *why = std::string("eq 17: ") + selfview::to_string(lin.status);
+        return false;
+      }
+      *cov = points_only_cov;  // the paper's updates use the corners only
+      if (opt.update_method == UpdateMethod::kExact) {
+        m.motion = update_exact(lin.xi, base) * base.inverse();
+      } else {
+        // Eq 13 as it stands: the rotation block is not orthonormal.
+        m.motion.matrix() = update_first_order(lin.xi, base.matrix()) * base.inverse().matrix();
+      }
+      break;
+    }
+  }
+  m.covariance = *cov;
+  Measurement used = m;
+  r->filtered = opt.filter && filter(m, stamp, &used);
+  *measured = used.motion * base;
+  *cov = used.covariance;
+  r->mode = OnlineMode::kUpdate;
+  double mx = 0.0;
+  reprojection_error(cam, *measured, u.in_gripper, u.px, &r->residual_px, &mx);
+  last_was_recalibration = false;
+  return true;
+}
+
+OnlineResult OnlineCalibrator::Impl::publish(OnlineResult r, const Eigen::Isometry3d& measured, const Matrix6d& cov,
+                                             double stamp) {
   estimate = measured;
   covariance = cov.allFinite() ? cov : Matrix6d::Zero();
   last_measured_s = stamp;
