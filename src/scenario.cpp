@@ -255,7 +255,11 @@ Scenario load_scenario(const std::string& path) {
     if (m.has("bits") && m["bits"].integer(1) != 8) m["bits"].fail("only 8-bit images are supported");
   }
 
-  s.corner_sigma_px = top["noise"]["corner_sigma_px"].non_negative();
+  const Node noise = top["noise"];
+  s.corner_sigma_px = noise["corner_sigma_px"].non_negative();
+  if (noise.has("pcc_corner_cov_scale")) s.pcc_corner_cov_scale = noise["pcc_corner_cov_scale"].positive();
+  if (noise.has("disc_focal_excess_variance"))
+    s.disc_focal_excess_variance = noise["disc_focal_excess_variance"].non_negative();
 
   const Node cases = top["cases"];
   for (size_t i = 0; i < cases.size(); ++i) s.cases.push_back(read_case(cases.at(i)));

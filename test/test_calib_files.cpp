@@ -9,6 +9,7 @@
 
 #include "paper_scenario.h"
 #include "selfview/calib/files.h"
+#include "selfview/calib/hand_eye.h"
 #include "selfview/lie.h"
 
 using namespace selfview;
@@ -241,4 +242,16 @@ TEST(CalibFiles, ExportConfigCommandWritesTheScenarioTruth) {
   const HandEyeFile h = load_hand_eye_file((dir / "hand_eye.yaml").string());
   EXPECT_LT((h.cam_from_gripper.matrix() - s.mount.cam_from_gripper().matrix()).norm(), 1e-15);
   EXPECT_EQ(h.method, "scenario");
+}
+
+TEST(HandEyeOptions, ScenarioNoiseModelOverridesTheDefaults) {
+  Scenario s = test::paper_scenario();
+  calib::HandEyeOptions o = calib::hand_eye_options(s);
+  EXPECT_EQ(o.corner_cov_scale, calib::kPccCornerCovScale);
+  EXPECT_EQ(o.focal_excess_variance, calib::kDiscFocalExcessVariance);
+  s.pcc_corner_cov_scale = 2.0;
+  s.disc_focal_excess_variance = 0.1;
+  o = calib::hand_eye_options(s);
+  EXPECT_EQ(o.corner_cov_scale, 2.0);
+  EXPECT_EQ(o.focal_excess_variance, 0.1);
 }

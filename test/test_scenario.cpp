@@ -85,6 +85,21 @@ TEST(Scenario, DisturbanceSizesMatchTheCases) {
                std::invalid_argument);
 }
 
+TEST(Scenario, NoiseModelConstantsAreOptional) {
+  const Scenario paper = load_scenario(kPaper);
+  EXPECT_FALSE(paper.pcc_corner_cov_scale);
+  EXPECT_FALSE(paper.disc_focal_excess_variance);
+  const Scenario s = load_scenario(variant(
+      "corner_sigma_px: 0.05", "corner_sigma_px: 0.05\n  pcc_corner_cov_scale: 1.5\n  disc_focal_excess_variance: 0.2"));
+  ASSERT_TRUE(s.pcc_corner_cov_scale);
+  ASSERT_TRUE(s.disc_focal_excess_variance);
+  EXPECT_DOUBLE_EQ(*s.pcc_corner_cov_scale, 1.5);
+  EXPECT_DOUBLE_EQ(*s.disc_focal_excess_variance, 0.2);
+  const std::string e =
+      error_of(variant("corner_sigma_px: 0.05", "corner_sigma_px: 0.05\n  pcc_corner_cov_scale: 0"));
+  EXPECT_NE(e.find("noise.pcc_corner_cov_scale"), std::string::npos) << e;
+}
+
 TEST(Scenario, ErrorsNameTheFileAndTheKey) {
   EXPECT_NE(error_of("/nonexistent/x.yaml").find("/nonexistent/x.yaml"), std::string::npos);
 

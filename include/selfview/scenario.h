@@ -126,6 +126,12 @@ struct Scenario {
   SceneSettings scene;
   Imaging imaging;
   double corner_sigma_px = 0.05;
+  /// Noise-model constants of the off-line calibration measured on this set-up
+  /// (`noise.pcc_corner_cov_scale`, `noise.disc_focal_excess_variance`); unset:
+  /// calib::kPccCornerCovScale and calib::kDiscFocalExcessVariance, measured on
+  /// config/scenarios/paper.yaml. The off-line and images evaluations use them.
+  std::optional<double> pcc_corner_cov_scale;
+  std::optional<double> disc_focal_excess_variance;
   std::uint64_t seed = 1;
   std::vector<DisturbanceCase> cases;
 

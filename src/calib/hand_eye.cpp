@@ -138,6 +138,13 @@ double rms(const std::vector<Eigen::Vector2d>& r) {
 
 }  // namespace
 
+HandEyeOptions hand_eye_options(const Scenario& s) {
+  HandEyeOptions o;
+  if (s.pcc_corner_cov_scale) o.corner_cov_scale = *s.pcc_corner_cov_scale;
+  if (s.disc_focal_excess_variance) o.focal_excess_variance = *s.disc_focal_excess_variance;
+  return o;
+}
+
 HandEyeResult calibrate_hand_eye(const cv::Mat& gray, const CameraModel& camera_in,
                                  const detect::PlatePattern& pattern, const GripperFile& gripper,
                                  const HandEyeOptions& options) {

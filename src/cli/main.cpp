@@ -17,6 +17,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "commands.h"
+#include "selfview/calib/hand_eye.h"
 #include "selfview/detect/corners.h"
 #include "selfview/detect/plate.h"
 #include "selfview/eval/evaluate_corners.h"
@@ -40,6 +41,9 @@ int run_evaluate(const std::string& scenario_path, const std::string& mode, cons
   opt.corner_sigma_px = sigma;
   if (mode == "offline") {
     selfview::calib::OfflineEvaluationOptions oo;
+    const selfview::calib::HandEyeOptions from_scenario = selfview::calib::hand_eye_options(s);
+    oo.corner_cov_scale = from_scenario.corner_cov_scale;
+    oo.focal_excess_variance = from_scenario.focal_excess_variance;
     if (trials) oo.trials = *trials;
     oo.seed = seed.value_or(s.seed);
     if (sigma) oo.corner_sigma_px = *sigma;
@@ -229,12 +233,14 @@ int main(int argc, char** argv) {
       ->check(CLI::NonNegativeNumber);
   eval->add_flag("--quiet", quiet, "do not print the table");
   eval->add_option("--corner-cov-scale", cov_scale,
-                   "offline: the corner model's scale of the extractor's covariance (default kPccCornerCovScale)")
+                   "offline: the corner model's scale of the extractor's covariance (default: the scenario's "
+                   "noise.pcc_corner_cov_scale, else kPccCornerCovScale)")
       ->check(CLI::NonNegativeNumber);
   eval->add_option("--corner-bias-px", bias_px, "offline: the corner model's bias term (default kPccCornerBiasPx)")
       ->check(CLI::NonNegativeNumber);
   eval->add_option("--focal-excess", focal_excess,
-                   "offline: the single-image discs' excess f variance (default kDiscFocalExcessVariance)")
+                   "offline: the single-image discs' excess f variance (default: the scenario's "
+                   "noise.disc_focal_excess_variance, else kDiscFocalExcessVariance)")
       ->check(CLI::NonNegativeNumber);
   eval->add_flag("--per-trial", per_trial,
                  "offline: add every trial's errors, covariances and detections against the truth to the JSON");

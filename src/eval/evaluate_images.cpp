@@ -128,12 +128,13 @@ ImageEvaluation evaluate_images(const Scenario& scenario, const ImageEvaluationO
   std::vector<Eigen::Vector3d> gripper;
   for (const auto& g : s.gripper_points) gripper.push_back(g.in_gripper);
   const Eigen::Isometry3d nominal = s.mount.cam_from_gripper();
+  const calib::HandEyeOptions hand_eye = calib::hand_eye_options(s);
 
   // 1. Off-line: one PCC image of the undisturbed camera.
   std::mt19937_64 off_rng(seed ^ 0x9e3779b97f4a7c15ULL);
   const sim::Frame pcc = sim.render(sim.random_pcc_shot(off_rng));
   const PccImageCalibration off =
-      calibrate_hand_eye_image(s.camera, s.plate, s.gripper_points, s.fingers, pcc.image, nominal);
+      calibrate_hand_eye_image(s.camera, s.plate, s.gripper_points, s.fingers, pcc.image, nominal, hand_eye);
   if (!off.ok) throw std::runtime_error(s.file + ": the off-line PCC calibration failed: " + off.reason);
   const Eigen::Isometry3d reference = off.cam_from_gripper;
   ev.offline_tcp_error_m = reference.translation() - pcc.truth.shot.cam_from_gripper.translation();
@@ -198,7 +199,7 @@ ImageEvaluation evaluate_images(const Scenario& scenario, const ImageEvaluationO
       if (opt.paper_reference) {
         const sim::Frame pf = sim.render(sim.random_pcc_shot(rng, d));
         const PccImageCalibration rc =
-            calibrate_hand_eye_image(s.camera, s.plate, s.gripper_points, s.fingers, pf.image, tr.truth);
+            calibrate_hand_eye_image(s.camera, s.plate, s.gripper_points, s.fingers, pf.image, tr.truth, hand_eye);
         if (rc.ok) paper_ref = rc.cam_from_gripper;
       }
       trials.push_back(tr);

@@ -74,14 +74,15 @@ PccImageCalibration calibrate_pcc_image(const CameraModel& cam, const Plate& pla
 
 PccImageCalibration calibrate_hand_eye_image(const CameraModel& cam, const Plate& plate,
                                              const std::vector<GripperPoint>& points, const Fingers& fingers,
-                                             const cv::Mat& image, const Eigen::Isometry3d& nominal) {
+                                             const cv::Mat& image, const Eigen::Isometry3d& nominal,
+                                             const calib::HandEyeOptions& options) {
   PccImageCalibration out;
   GripperFile gf;
   gf.points = points;
   gf.fingers = fingers;
   gf.nominal_cam_from_gripper = nominal;
   try {
-    const calib::HandEyeResult r = calib::calibrate_hand_eye(image, cam, pattern_of(plate), gf);
+    const calib::HandEyeResult r = calib::calibrate_hand_eye(image, cam, pattern_of(plate), gf, options);
     out.cam_from_plate = r.joint.cam_from_plate;
     out.cam_from_gripper = r.joint.cam_from_gripper;
     out.discs = int(r.plate.points.size());

@@ -1,4 +1,4 @@
-// Camera calibration from views of a planar plate (issue #5, paper section 3).
+// Camera calibration from views of a planar plate (paper section 3).
 //
 // The model is camera.h's: fx, fy, principal point, one radial kdu in the
 // paper's direction (undistorted = distorted (1 + kdu r_d^2)). The paper
@@ -63,11 +63,14 @@ struct CameraCalibOptions {
   int max_iterations = 200;
 };
 
-/// The single-view focal excess of a disc plate at the default imaging
-/// effects: the detected disc centres carry a smooth, pose-dependent
-/// systematic error (about 0.003 px, pointing outwards on the plate's far
-/// side, a stretch along the tilt) that is invisible in the residuals and
-/// that a single tilted view turns into f: f scatters sqrt(1 + k) times what
+/// The single-view focal excess of a disc plate, measured on the scenario
+/// config/scenarios/paper.yaml (its camera, imaging effects and plate); a
+/// scenario sets its own as `noise.disc_focal_excess_variance`
+/// (Scenario::disc_focal_excess_variance, calib::hand_eye_options()). The
+/// detected disc centres carry a smooth, pose-dependent systematic error
+/// (about 0.003 px, pointing outwards on the plate's far side, a stretch
+/// along the tilt) that is invisible in the residuals and that a single
+/// tilted view turns into f: f scatters sqrt(1 + k) times what
 /// the white residual noise predicts, while the truth centres plus white
 /// noise of the same rms give the prediction (ratio 1.0). Measured by
 /// `selfview evaluate config/scenarios/paper.yaml --mode offline --trials N

@@ -1,4 +1,4 @@
-// The off-line PCC hand-eye calibration from one image (issue #5, paper
+// The off-line PCC hand-eye calibration from one image (paper
 // section 3, eqs 5-10): the fingertips pressed flat on the disc plate.
 //
 //  1. detect the (occluded) plate; fix cam_from_plate from it with the
@@ -48,26 +48,26 @@ class HandEyeError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-/// The fingertip corner noise in the PCC image at the default imaging
-/// effects: each corner's covariance is the extractor's own prediction from
-/// its two edge fits (CornerQuality::covariance_px2) scaled by
-/// kPccCornerCovScale^2. The scale is measured about each corner's own mean
-/// error: every corner also has a steady offset of its own (0.012 px rms per
-/// coordinate over the six since the step-fit extractor; 0.025 px with the
-/// centroid one), which is not white noise. Modelled as
-/// independent white noise (kPccCornerBiasPx > 0) it over-predicts the
-/// rotation by 20-25 % (the offsets mostly shift the gripper, they hardly
-/// turn it), so it is left out (0) and its effect shows as the TCP's mean
-/// error in `selfview evaluate --mode offline`. Measured by `selfview
-/// evaluate config/scenarios/paper.yaml --mode offline --trials 300 --seed 7`
-/// ("corner_noise": cov_scale, bias_px), a seed the README's figures do not
-/// use. Remeasure when the extractor changes. Since the step-fit extractor
-/// (whose per-point scatter, and so its own prediction, shrank more than the
-/// corners' error did) it measures 1.32-1.34 (150 trials, seeds 7 and 1995;
-/// 1.19 with the centroid extractor). The single-image sequential TCP x
-/// wants more (1.25 of the predicted at 1.27, seed 7, 300 trials), its TCP y
-/// and rotations less (0.90-0.97): the corners' steady offsets again, which
-/// the white-noise model cannot carry. 1.30 keeps every ratio within 0.8-1.25.
+/// The fingertip corner noise in the PCC image, measured on the scenario
+/// config/scenarios/paper.yaml (its camera, imaging effects and plate): each
+/// corner's covariance is the extractor's own prediction from its two edge
+/// fits (CornerQuality::covariance_px2) scaled by kPccCornerCovScale^2. A
+/// scenario sets its own as `noise.pcc_corner_cov_scale`
+/// (Scenario::pcc_corner_cov_scale, hand_eye_options()).
+/// The scale is measured about each corner's own mean error: every corner
+/// also has a steady offset of its own (0.012 px rms per coordinate over the
+/// six), which is not white noise. Modelled as independent white noise
+/// (kPccCornerBiasPx > 0) it over-predicts the rotation by 20-25 % (the
+/// offsets mostly shift the gripper, they hardly turn it), so it is left out
+/// (0) and its effect shows as the TCP's mean error in `selfview evaluate
+/// --mode offline`. Measured by `selfview evaluate
+/// config/scenarios/paper.yaml --mode offline --trials N --seed S`
+/// ("corner_noise": cov_scale, bias_px), seeds the README's figures do not
+/// use: 1.32-1.34 (N 150, S 7 and 1995). The single-image sequential TCP x
+/// wants more (1.25 of the predicted at 1.27, S 7, N 300), its TCP y and
+/// rotations less (0.90-0.97): the corners' steady offsets again, which the
+/// white-noise model cannot carry. 1.30 keeps every ratio within 0.8-1.25.
+/// Remeasure when the extractor or the camera changes.
 constexpr double kPccCornerCovScale = 1.30;
 constexpr double kPccCornerBiasPx = 0.0;
 
@@ -93,6 +93,11 @@ struct HandEyeOptions {
   detect::CornerOptions corners;
   int min_corners = 2;
 };
+
+/// The default options with the noise-model constants a scenario sets
+/// (Scenario::pcc_corner_cov_scale, disc_focal_excess_variance) in place of
+/// kPccCornerCovScale and kDiscFocalExcessVariance.
+HandEyeOptions hand_eye_options(const Scenario& s);
 
 /// One estimate of cam_from_gripper with its first-order covariance.
 struct HandEyeEstimate {

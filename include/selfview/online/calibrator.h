@@ -68,8 +68,12 @@ struct OnlineOptions {
   /// Update while delta <= update_limit_deg and d <= update_limit_mm.
   /// d is eq 14's: the translation of the camera motion (its optical
   /// centre's displacement), not the TCP's. Defaults: config/online.yaml as
-  /// `selfview sweep` derived it on the paper's scenario (rounded): the
-  /// paper's first-order update stops paying beyond about 2 mm at the TCP.
+  /// `selfview sweep config/scenarios/paper.yaml` derived it on that
+  /// scenario (rounded): the paper's first-order update stops paying beyond
+  /// about 2 mm at the TCP. Another camera or mount: derive its own with
+  /// `selfview sweep SCENARIO --config-out FILE` and set the four limits in
+  /// the on-line options file (keys update_limit_deg, update_limit_mm,
+  /// recalibrate_limit_deg, recalibrate_limit_mm; config/README.md).
   double update_limit_deg = 0.83;
   double update_limit_mm = 0.39;
   /// Recalibrate when delta > recalibrate_limit_deg or d > recalibrate_limit_mm.
@@ -119,7 +123,7 @@ struct OnlineOptions {
   /// none). Needs >= 4 corners.
   bool estimate_jaw_opening = false;
 
-  /// Beyond the paper (issue #7): use the vertical finger edges the extractor
+  /// Beyond the paper: use the vertical finger edges the extractor
   /// measures (detect::SideLine; corners.side_edges) in the motion solve
   /// (differential.h refine_motion_with_lines) after the corner gates: the
   /// coplanar corners leave the camera's turn about the fingertips weakly

@@ -4,8 +4,8 @@
 // exterior orientation of the discs (pose.h, iterated), extract the
 // fingertip corners near a nominal prediction (detect/corners.h) and solve
 // the Plane Coincidence Constraint (pcc.h, eqs 5-10) for cam_from_gripper.
-// The camera model is taken as calibrated (the camera-calibration step is
-// the off-line issue's).
+// The camera model is taken as calibrated (camera calibration:
+// calib/camera_calib.h).
 #pragma once
 
 #include <string>
@@ -15,6 +15,7 @@
 #include <Eigen/Geometry>
 #include <opencv2/core.hpp>
 
+#include "selfview/calib/hand_eye.h"
 #include "selfview/camera.h"
 #include "selfview/scenario.h"
 
@@ -37,12 +38,13 @@ PccImageCalibration calibrate_pcc_image(const CameraModel& cam, const Plate& pla
                                         const std::vector<GripperPoint>& points, const Fingers& fingers,
                                         const cv::Mat& pcc_image, const Eigen::Isometry3d& nominal_cam_from_gripper);
 
-/// The same through the off-line issue's calibration (calib/hand_eye.h,
+/// The same through the off-line calibration (calib/hand_eye.h,
 /// calibrate_hand_eye: plate pose and PCC in one joint Ceres problem); its
 /// joint estimate. What `selfview evaluate --mode images` uses.
 PccImageCalibration calibrate_hand_eye_image(const CameraModel& cam, const Plate& plate,
                                              const std::vector<GripperPoint>& points, const Fingers& fingers,
                                              const cv::Mat& pcc_image,
-                                             const Eigen::Isometry3d& nominal_cam_from_gripper);
+                                             const Eigen::Isometry3d& nominal_cam_from_gripper,
+                                             const calib::HandEyeOptions& options = {});
 
 }  // namespace selfview::online
