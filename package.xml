@@ -19,7 +19,7 @@
   <build_depend>nlohmann-json-dev</build_depend>
   <build_depend>cli11</build_depend>
 
-  <!-- the node (issue 7) -->
+  <!-- the node -->
   <depend>tf2</depend>
   <depend>tf2_ros</depend>
   <depend>tf2_eigen</depend>

@@ -1,4 +1,4 @@
-// Fingertip corner extraction (image front-end issue): the six corners of one
+// Fingertip corner extraction: the six corners of one
 // 768x576 on-line frame from a good prediction (the per-frame tracking
 // path), after a 40 px jump (the widening search), and acquisition without a
 // position prediction; OpenCV's cornerSubPix on the same six corners beside.

@@ -1,4 +1,4 @@
-// Plate detection benchmarks (image front-end issue): one rendered 768x576
+// Plate detection benchmarks: one rendered 768x576
 // view on one core.
 #include <benchmark/benchmark.h>
 

@@ -1,4 +1,4 @@
-// Benchmarks of the geometry core (foundation issue): PCC solve, the eq-17
+// Benchmarks of the geometry core: PCC solve, the eq-17
 // linear update for n = 3..6, the iterated update; OpenCV's solvePnP on the
 // same correspondences runs beside as the reference for the iterated one.
 #include <benchmark/benchmark.h>

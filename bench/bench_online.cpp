@@ -1,4 +1,4 @@
-// On-line calibration (issue 6): the calibrator's per-frame cost on a
+// On-line calibration: the calibrator's per-frame cost on a
 // rendered 768x576 frame (corner extraction + gating + solve), and the
 // recalibration by exterior orientation with ViSP against OpenCV solvePnP
 // (IPPE, SQPnP) and our iterated solve for 4 and 5 points, with accuracy

@@ -1,4 +1,4 @@
-// Renderer benchmarks (synthetic camera issue): one 768x576 frame of each
+// Renderer benchmarks: one 768x576 frame of each
 // kind on one core, the renderer alone and with the imaging effects.
 #include <benchmark/benchmark.h>
 

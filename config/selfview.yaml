@@ -25,7 +25,7 @@ sim:                         # the simulated camera (see config/README.md, "Simu
   config_dir: /tmp/selfview_sim_config      # when no files are given, the scenario's camera.yaml,
                                             # gripper.yaml, hand_eye.yaml are exported here and read back
 
-# --- calibration files (the off-line issue's; see config/README.md) -------------
+# --- calibration files (the off-line calibration's; see config/README.md) ------
 camera_file: ""              # camera.yaml   (required unless source: sim)
 gripper_file: ""             # gripper.yaml
 hand_eye_file: ""            # hand_eye.yaml: the reference the on-line estimate starts from and ~reset returns to
@@ -55,7 +55,7 @@ update_method: iterated      # first_order (the paper's eq 13) | exact (SE(3)) |
 recalibration_method: visp   # visp | ippe | sqpnp | iterated
 estimate_jaw_opening: false  # the opening as a 7th unknown (needs >= 4 corners)
 use_side_lines: true         # beyond the paper: the vertical finger edges in the motion solve (they pin
-                             # the camera's turn about the coplanar fingertips; README, issue #7)
+                             # the camera's turn about the coplanar fingertips; README)
 # update_limit_deg:          # update (eq 17) while the motion from the base stays within these ...
 # update_limit_mm:           #   (d: the camera centre's displacement, eq 14)
 # recalibrate_limit_deg:     # ... recalibrate (exterior orientation) beyond these; in between keep the mode

@@ -16,7 +16,7 @@ SELFVIEW_DEBS_CORE=(cmake make g++ pkg-config libeigen3-dev libyaml-cpp-dev nloh
 # What the catkin build of the package needs on top.
 SELFVIEW_DEBS_ROS=(catkin ros-core-dev python3-rostest librostest-dev python3-catkin-pkg
   python3-empy
-  # the node (issue 7)
+  # the node
   libtf2-ros-dev libtf2-eigen-dev libtf2-geometry-msgs-dev libtf2-msgs-dev python3-tf2-ros
   libgeometry-msgs-dev libsensor-msgs-dev libdiagnostic-msgs-dev libstd-srvs-dev
   libcv-bridge-dev libimage-transport-dev libdiagnostic-updater-dev python3-dynamic-reconfigure
@@ -76,7 +76,7 @@ build_catkin() {
 }
 
 # ros_loopback: ROS on loopback with a free port (ROS_MASTER_URI, ROS_IP), the
-# catkin workspace's environment, ROS logs under build/ros_home. Issue 7.
+# catkin workspace's environment, ROS logs under build/ros_home.
 free_port() {
   /usr/bin/python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])'
 }

@@ -1,4 +1,4 @@
-// Off-line calibration commands (issue #5):
+// Off-line calibration commands:
 //   selfview export-config SCENARIO --out DIR
 //   selfview calibrate-camera --pattern SPEC IMAGE... --out camera.yaml [--json OUT]
 //   selfview calibrate-hand-eye --camera camera.yaml --plate SPEC --gripper gripper.yaml IMAGE

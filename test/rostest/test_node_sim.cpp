@@ -112,7 +112,7 @@ class NodeSim : public ::testing::Test {
     const Eigen::Isometry3d D = T.inverse() * E;
     return {D.translation().norm() * 1e3, selfview::rotation_angle(D.linear()) * 180.0 / M_PI};
   }
-  /// Records the worst error over ten frames; checked against the issue's
+  /// Records the worst error over ten frames; checked against the
   /// tolerance by the test WithinTolerance, and against a loose sanity bound here.
   static void expect_matches_truth(const char* when) {
     double worst_mm = 0, worst_deg = 0;
@@ -254,10 +254,10 @@ TEST_F(NodeSim, Reconfigure) {
   EXPECT_GT(before, 20) << "tf continues through reconfiguration";
 }
 
-// The issue's tolerance: gripper -> camera within 0.05 mm and 0.01 deg of the truth after each
+// The tolerance: gripper -> camera within 0.05 mm and 0.01 deg of the truth after each
 // scripted disturbance (worst of ten consecutive frames each time).
 //
-// Met since the calibrator uses the vertical finger edges (OnlineOptions::use_side_lines, issue #7):
+// Met since the calibrator uses the vertical finger edges (OnlineOptions::use_side_lines):
 // measured 2026-12-13, three runs: worst 0.0094 mm / 0.0049 deg before the disturbances, 0.0074 /
 // 0.0036 after the cable pull, 0.0121 / 0.0060 after the loosened mount, 0.0135 / 0.0071 after the
 // camera came back, 0.0127 / 0.0065 after ~reset, 0.0124 / 0.0062 after ~calibrate_offline (README,

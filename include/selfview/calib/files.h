@@ -1,4 +1,4 @@
-// The three calibration files of the off-line calibration (issue #5), read by
+// The three calibration files of the off-line calibration, read by
 // every later command and by the node. Format, keys and units: config/README.md.
 //
 //   camera.yaml    the intrinsics (selfview calibrate-camera), with their

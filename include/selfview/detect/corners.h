@@ -89,7 +89,7 @@ struct CornerOptions {
   /// this many pixels (an occluder's own corner that looks like a fingertip's). 0: off.
   double max_pose_residual_px = 0.6;
 
-  // --- the side edge (non-coplanar evidence, issue #7) ---------------------
+  // --- the side edge (non-coplanar evidence) -------------------------------
   /// Measure the box edge that leaves the contact plane towards the camera as
   /// a line in ideal pixels: the third edge of a corner whose model has_side
   /// (from near the corner), or the corner's own vertical edge beyond far_px

@@ -1,4 +1,4 @@
-// Calibration plate detection (image front-end issue): a symmetric grid of
+// Calibration plate detection: a symmetric grid of
 // dark discs on a bright board, or a chessboard, found in a grey image, each
 // point with its lattice index. Survives partial occlusion (the gripper
 // pressed on the plate hides discs) and a grid partly out of view.

@@ -1,4 +1,4 @@
-// The jaw opening as a seventh unknown of the on-line solve (issue 6). The
+// The jaw opening as a seventh unknown of the on-line solve. The
 // fingertip corners sit at x = +-opening/2 (inner) and +-(opening/2 +
 // thickness) (outer) in the gripper frame (scenario.h, Fingers), so opening
 // the jaw by Delta moves every corner by sign(x) Delta/2 along gripper x and
