@@ -1,12 +1,14 @@
-#include "selfview/online/evaluate_images.h"
+#include "selfview/eval/evaluate_images.h"
 
 #include <cmath>
 #include <cstdio>
+#include <iostream>
 #include <random>
 #include <sstream>
 
 #include "selfview/detect/corners.h"
 #include "selfview/differential.h"
+#include "selfview/io.h"
 #include "selfview/online/calibrator.h"
 #include "selfview/online/offline.h"
 #include "selfview/sim/self_viewing.h"
@@ -126,12 +128,13 @@ ImageEvaluation evaluate_images(const Scenario& scenario, const ImageEvaluationO
   std::vector<Eigen::Vector3d> gripper;
   for (const auto& g : s.gripper_points) gripper.push_back(g.in_gripper);
   const Eigen::Isometry3d nominal = s.mount.cam_from_gripper();
+  const calib::HandEyeOptions hand_eye = calib::hand_eye_options(s);
 
   // 1. Off-line: one PCC image of the undisturbed camera.
   std::mt19937_64 off_rng(seed ^ 0x9e3779b97f4a7c15ULL);
   const sim::Frame pcc = sim.render(sim.random_pcc_shot(off_rng));
   const PccImageCalibration off =
-      calibrate_hand_eye_image(s.camera, s.plate, s.gripper_points, s.fingers, pcc.image, nominal);
+      calibrate_hand_eye_image(s.camera, s.plate, s.gripper_points, s.fingers, pcc.image, nominal, hand_eye);
   if (!off.ok) throw std::runtime_error(s.file + ": the off-line PCC calibration failed: " + off.reason);
   const Eigen::Isometry3d reference = off.cam_from_gripper;
   ev.offline_tcp_error_m = reference.translation() - pcc.truth.shot.cam_from_gripper.translation();
@@ -196,7 +199,7 @@ ImageEvaluation evaluate_images(const Scenario& scenario, const ImageEvaluationO
       if (opt.paper_reference) {
         const sim::Frame pf = sim.render(sim.random_pcc_shot(rng, d));
         const PccImageCalibration rc =
-            calibrate_hand_eye_image(s.camera, s.plate, s.gripper_points, s.fingers, pf.image, tr.truth);
+            calibrate_hand_eye_image(s.camera, s.plate, s.gripper_points, s.fingers, pf.image, tr.truth, hand_eye);
         if (rc.ok) paper_ref = rc.cam_from_gripper;
       }
       trials.push_back(tr);
@@ -301,7 +304,7 @@ nlohmann::json to_json(const ImageEvaluation& e) {
   j["filter_frames"] = e.filter_frames;
   j["offline"] = {{"tcp_error_mm",
                    {e.offline_tcp_error_m.x() * 1e3, e.offline_tcp_error_m.y() * 1e3, e.offline_tcp_error_m.z() * 1e3}},
-                  {"method", "calibrate_hand_eye (issue 5, joint estimate) on one rendered PCC image, "
+                  {"method", "calibrate_hand_eye (joint estimate) on one rendered PCC image, "
                              "camera model as calibrated"}};
   for (size_t i = 0; i < j["cases"].size(); ++i) {
     j["cases"][i]["against_paper_reference"] = ref["cases"][i]["methods"];
@@ -350,14 +353,6 @@ std::string format_table(const ImageEvaluation& e) {
   }
   return o.str();
 }
-
-}  // namespace selfview::online
-
-#include <iostream>
-
-#include "selfview/io.h"
-
-namespace selfview::online {
 
 int run_evaluate_images(const Scenario& s, std::optional<int> trials, std::optional<std::uint64_t> seed,
                         const std::string& json_out, bool quiet) {
