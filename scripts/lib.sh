@@ -21,7 +21,7 @@ selfview_keys() {
   local tags="${*:-[a-z_]*depend}"
   tags=${tags// /|}
   perl -0pe 's/<!--.*?-->//gs' "$SELFVIEW_PACKAGE_XML" |
-    grep -oE "<(${tags})>[^<]+</" | sed -E 's/^<[^>]+>//; s/<\/$//; s/^[[:space:]]+//; s/[[:space:]]+$//' | sort -u
+    grep -oE "<(${tags})>[^<]+</" | sed -E 's/^<[^>]+>//; s/<\/$//; s/^[[:space:]]+//; s/[[:space:]]+$//' | LC_ALL=C sort -u
 }
 
 # selfview_debs_for KEY: the Debian packages scripts/rosdep.yaml maps KEY to;
@@ -41,7 +41,7 @@ selfview_debs_for() {
 selfview_debs() {
   local keys key
   keys=$(selfview_keys "$@")
-  for key in $keys; do selfview_debs_for "$key" || return 1; done | sort -u
+  for key in $keys; do selfview_debs_for "$key" || return 1; done | LC_ALL=C sort -u
 }
 
 # ensure_selfview_debs: install what package.xml declares (all kinds).
