@@ -11,6 +11,7 @@ set_target_properties(selfview_node_parts PROPERTIES POSITION_INDEPENDENT_CODE O
 if(SELFVIEW_BUILD_TESTS)
   selfview_add_gtest(test_node_parts test/test_node_parts.cpp)
   target_link_libraries(test_node_parts selfview_node_parts)
+  selfview_add_gtest(test_io test/test_io.cpp)
 endif()
 
 # --- with catkin: conversions, the node and nodelet, rostests ------------------
