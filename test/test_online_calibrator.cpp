@@ -4,6 +4,8 @@
 
 #include <random>
 
+#include <Eigen/Eigenvalues>
+
 #include "paper_scenario.h"
 #include "selfview/differential.h"
 #include "selfview/io.h"
@@ -155,6 +157,28 @@ TEST(OnlineCalibrator, OcclusionDegradesFromFourToThreePointsToHold) {
   r = cal.process_observations(observe(truth, sigma, rng), t);
   EXPECT_TRUE(r.measured);
   EXPECT_FALSE(r.stale);
+}
+
+// With sigma_px <= 0 the noise comes from the residual, which three corners
+// (six equations, six unknowns) cannot give: the frame is held, never
+// reported as measured with a made-up (zero) covariance.
+TEST(OnlineCalibrator, NoCovarianceNoMeasurement) {
+  std::mt19937_64 rng(79);
+  OnlineOptions o;
+  o.sigma_px = -1.0;
+  auto cal = make(o);
+  const Eigen::Isometry3d truth = drifted(0.2);
+  OnlineResult r = cal.process_observations(observe(truth, 0.05, rng, {4, 5, 0}), 0.0);
+  EXPECT_FALSE(r.measured) << "3 corners with an estimated sigma gave covariance diagonal "
+                           << r.covariance.diagonal().transpose();
+  EXPECT_EQ(r.mode, OnlineMode::kHold);
+  EXPECT_NE(r.reason.find("covariance"), std::string::npos) << r.reason;
+  // With redundancy the residual gives a covariance: measured, positive definite.
+  r = cal.process_observations(observe(truth, 0.05, rng), 0.04);
+  ASSERT_TRUE(r.measured) << r.reason;
+  EXPECT_TRUE(r.covariance.allFinite());
+  using Solver = Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>>;
+  EXPECT_GT(Solver(r.covariance).eigenvalues().minCoeff(), 0.0);
 }
 
 TEST(OnlineCalibrator, CorruptedCornerIsGatedOut) {

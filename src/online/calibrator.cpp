@@ -494,6 +494,14 @@ OnlineResult OnlineCalibrator::Impl::solve(std::vector<detect::CornerObservation
 
   Eigen::Isometry3d measured;
   Matrix6d cov = fit.covariance;
+  // sigma_px <= 0 takes the noise from the residual, which a solve without
+  // redundancy (3 corners: 6 equations, 6 unknowns) cannot give: then there
+  // is no covariance, and no measurement.
+  const int unknowns = joint ? 7 : 6;
+  if (!(opt.sigma_px > 0.0) && 2 * int(idx.size()) <= unknowns)
+    return hold(r, "no covariance: sigma_px <= 0 estimates the noise from the residual, which " +
+                       std::to_string(idx.size()) + " corners cannot give", stamp);
+  if (!cov.allFinite()) return hold(r, "no finite covariance", stamp);
   if (recalibrate) {
     PoseOptions po;
     po.sigma_px = opt.sigma_px;
@@ -547,8 +555,9 @@ OnlineResult OnlineCalibrator::Impl::solve(std::vector<detect::CornerObservation
     reprojection_error(cam, measured, gsub, px, &r.residual_px, &mx);
     last_was_recalibration = false;
   }
+  if (!cov.allFinite()) return hold(r, "no finite covariance", stamp);
   estimate = measured;
-  covariance = cov.allFinite() ? cov : Matrix6d::Zero();
+  covariance = cov;
   last_measured_s = stamp;
   r.measured = true;
   r.stale = false;
