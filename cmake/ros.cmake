@@ -3,15 +3,17 @@
 # (with catkin).
 include(${CMAKE_CURRENT_LIST_DIR}/v4l2.cmake)
 
-# The node's ROS-free parts: the simulated source, the debug drawing.
-add_library(selfview_node_parts src/node/sim_source.cpp src/node/debug_draw.cpp)
-target_link_libraries(selfview_node_parts PUBLIC selfview_detect)
+# The node's ROS-free parts: the simulated source, the debug drawing, the policy.
+add_library(selfview_node_parts src/node/sim_source.cpp src/node/debug_draw.cpp src/node/policy.cpp)
+target_link_libraries(selfview_node_parts PUBLIC selfview_detect selfview_online)
 target_compile_options(selfview_node_parts PRIVATE ${SELFVIEW_WARNINGS})
 set_target_properties(selfview_node_parts PROPERTIES POSITION_INDEPENDENT_CODE ON)
 if(SELFVIEW_BUILD_TESTS)
   selfview_add_gtest(test_node_parts test/test_node_parts.cpp)
   target_link_libraries(test_node_parts selfview_node_parts)
   selfview_add_gtest(test_io test/test_io.cpp)
+  selfview_add_gtest(test_node_policy test/test_node_policy.cpp)
+  target_link_libraries(test_node_policy selfview_node_parts)
 endif()
 
 # --- with catkin: conversions, the node and nodelet, rostests ------------------
