@@ -6,7 +6,7 @@
 source: v4l2                 # v4l2 | topic | sim
 v4l2:
   device: /dev/video0
-  width: 768                 # must be the calibrated size (camera.yaml); anything else is refused
+  width: 768                 # must be the calibrated size (camera.yaml); anything else stops the node at start
   height: 576
   pixel_format: GREY         # GREY | YUYV (luma used) | MJPG (decoded to grey)
   fps: 30.0                  # requested frame rate (a wish: not every driver can set it)
@@ -29,26 +29,37 @@ sim:                         # the simulated camera (see config/README.md, "Simu
 camera_file: ""              # camera.yaml   (required unless source: sim)
 gripper_file: ""             # gripper.yaml
 hand_eye_file: ""            # hand_eye.yaml: the reference the on-line estimate starts from and ~reset returns to
-save_file: ""                # where ~save writes (atomically); "": hand_eye_file
+save_file: ""                # where ~save writes (atomically); "": <hand_eye stem>.online.yaml beside
+                             # hand_eye_file; never hand_eye_file itself (config/README.md, "~save")
 plate:                       # the disc plate, for ~calibrate_offline (gripper parked flat on it)
   rows: 8
   cols: 8
   pitch_m: 0.010
   disc_diameter_m: 0.005
-offline_timeout_s: 5.0       # ~calibrate_offline waits this long for the next frame
+offline_timeout_s: 5.0       # ~calibrate_offline tries frames this long for one that passes its gate
+offline:                     # the gate of ~calibrate_offline's PCC solve (config/README.md)
+  min_corners: 4             # fingertip corners the solve must use
+  max_plate_rms_px: 0.5      # the plate pose's disc reprojection rms
+  max_change_deg: 5.0        # a result farther from the current reference is implausible ...
+  max_change_mm: 20.0        # ... (eq 14's delta and d)
 
 # --- outputs ---------------------------------------------------------------------
 gripper_frame: gripper       # tf parent; the transform sent is gripper_from_cam
 camera_frame: camera_optical_frame   # tf child (ROS optical frame: x right, y down, z forward)
 publish_pose: true           # ~pose (geometry_msgs/PoseWithCovarianceStamped, camera in the gripper frame)
 source_timeout_s: 0.5        # diagnostics ERROR when no frame arrived for this long
+max_future_stamp_s: 0.5      # a frame stamped further ahead of the clock is refused (as zero, repeated
+                             # and backward stamps are)
 diagnostic_interval_s: 0.5   # /diagnostics period
 latency_log: ""              # CSV of per-frame latency and CPU (benchmark); "": none
 jaw_opening_m: 0.0           # the gripper's opening when fixed and known; <= 0: the model's (or estimated)
 
 # --- the on-line calibrator (eq 14 limits, gates, filter) -------------------------
-# Unset keys take the calibrator's defaults (include/selfview/online/calibrator.h,
-# OnlineOptions: the limits come from `selfview sweep` on the paper's scenario).
+online_file: ""              # the calibrator's settings (config/online.yaml, written by `selfview sweep`;
+                             # the launch files give it); "": OnlineOptions' defaults (the same, rounded)
+# A key below that is set overrides the file; unset keys keep the file's value.
+# What is in force is written back to the parameter server before the
+# dynamic_reconfigure server starts (config/README.md, "The node's health policy").
 # All but the first four can also be changed at run time (dynamic_reconfigure,
 # cfg/Selfview.cfg); a change that fails validation is refused and reported back.
 update_method: iterated      # first_order (the paper's eq 13) | exact (SE(3)) | iterated (Gauss-Newton, ML)

@@ -11,6 +11,7 @@
 
   <node pkg="selfview" type="selfview_node" name="selfview" output="screen" required="true">
     <rosparam command="load" file="$(find selfview)/config/selfview.yaml"/>
+    <param name="online_file" value="$(find selfview)/config/online.yaml"/>
     <rosparam command="load" file="$(find selfview)/config/sim.yaml"/>
     <param name="sim/scenario" value="$(arg scenario)"/>
     <param name="sim/timeline" value="$(arg timeline)"/>

@@ -22,6 +22,7 @@
 
   <node pkg="selfview" type="selfview_node" name="selfview" output="screen" required="true">
     <rosparam command="load" file="$(arg config)"/>
+    <param name="online_file" value="$(find selfview)/config/online.yaml"/>
     <param name="source" value="$(arg source)"/>
     <param name="sim/scenario" value="$(find selfview)/config/scenarios/paper.yaml"/>
     <param name="sim/timeline" value="$(find selfview)/config/sim/demo_timeline.yaml"/>

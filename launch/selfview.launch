@@ -17,6 +17,7 @@
   <group if="$(eval nodelet_manager == '')">
     <node pkg="selfview" type="selfview_node" name="selfview" output="screen" required="true">
       <rosparam command="load" file="$(arg config)"/>
+      <param name="online_file" value="$(find selfview)/config/online.yaml"/>
       <param name="source" value="$(arg source)"/>
       <param name="v4l2/device" value="$(arg device)"/>
       <param name="v4l2/pixel_format" value="$(arg pixel_format)"/>
@@ -31,6 +32,7 @@
   <group unless="$(eval nodelet_manager == '')">
     <node pkg="nodelet" type="nodelet" name="selfview" args="load selfview/SelfViewNodelet $(arg nodelet_manager)" output="screen">
       <rosparam command="load" file="$(arg config)"/>
+      <param name="online_file" value="$(find selfview)/config/online.yaml"/>
       <param name="source" value="$(arg source)"/>
       <param name="v4l2/device" value="$(arg device)"/>
       <param name="v4l2/pixel_format" value="$(arg pixel_format)"/>

@@ -13,6 +13,7 @@
 
 #include "selfview/node/debug_draw.h"
 #include "selfview/online/offline.h"
+#include "selfview/online/options_file.h"
 #include "selfview/ros/conversions.h"
 
 namespace selfview {
@@ -52,11 +53,78 @@ std::string fmt(const char* f, double v) {
   return b;
 }
 
+double wall_now() { return ros::WallTime::now().toSec(); }
+
+// The settings dynamic_reconfigure serves (cfg/Selfview.cfg): one name for
+// the parameter, the .cfg entry and the OnlineOptions field.
+struct DoubleSetting {
+  const char* name;
+  double online::OnlineOptions::*field;
+  double SelfviewConfig::*config;
+};
+const DoubleSetting kDoubles[] = {
+    {"update_limit_deg", &online::OnlineOptions::update_limit_deg, &SelfviewConfig::update_limit_deg},
+    {"update_limit_mm", &online::OnlineOptions::update_limit_mm, &SelfviewConfig::update_limit_mm},
+    {"recalibrate_limit_deg", &online::OnlineOptions::recalibrate_limit_deg, &SelfviewConfig::recalibrate_limit_deg},
+    {"recalibrate_limit_mm", &online::OnlineOptions::recalibrate_limit_mm, &SelfviewConfig::recalibrate_limit_mm},
+    {"max_prediction_offset_px", &online::OnlineOptions::max_prediction_offset_px,
+     &SelfviewConfig::max_prediction_offset_px},
+    {"max_reprojection_px", &online::OnlineOptions::max_reprojection_px, &SelfviewConfig::max_reprojection_px},
+    {"max_residual_px", &online::OnlineOptions::max_residual_px, &SelfviewConfig::max_residual_px},
+    {"filter_time_constant_s", &online::OnlineOptions::filter_time_constant_s, &SelfviewConfig::filter_time_constant_s},
+    {"jump_threshold", &online::OnlineOptions::jump_threshold, &SelfviewConfig::jump_threshold},
+    {"stale_after_s", &online::OnlineOptions::stale_after_s, &SelfviewConfig::stale_after_s},
+    {"lost_after_s", &online::OnlineOptions::lost_after_s, &SelfviewConfig::lost_after_s},
+    {"sigma_px", &online::OnlineOptions::sigma_px, &SelfviewConfig::sigma_px},
+};
+
+void to_config(const online::OnlineOptions& o, SelfviewConfig& c) {
+  for (const auto& d : kDoubles) c.*d.config = o.*d.field;
+  c.min_corners = o.min_corners;
+  c.filter = o.filter;
+}
+
+void from_config(const SelfviewConfig& c, online::OnlineOptions& o) {
+  for (const auto& d : kDoubles) o.*d.field = c.*d.config;
+  o.min_corners = c.min_corners;
+  o.filter = c.filter;
+}
+
 }  // namespace
 
+// The options in force: online_file (config/online.yaml) or the calibrator's
+// defaults, then every parameter given to the node. They are written back to
+// the parameter server before the dynamic_reconfigure server starts, which
+// reads them from there: the .cfg defaults never apply.
+void SelfViewNode::read_online_options() {
+  const std::string file = pnh_.param<std::string>("online_file", "");
+  if (!file.empty()) {
+    try {
+      options_ = online::load_online_options(file);
+    } catch (const std::exception& e) {
+      fatal(std::string("online_file: ") + e.what());
+    }
+  }
+  for (const auto& d : kDoubles) pnh_.getParam(d.name, options_.*d.field);
+  pnh_.getParam("min_corners", options_.min_corners);
+  pnh_.getParam("filter", options_.filter);
+  options_.update_method =
+      online::parse_update_method(pnh_.param<std::string>("update_method", online::to_string(options_.update_method)));
+  options_.recalibration_method = online::parse_recalibration_method(
+      pnh_.param<std::string>("recalibration_method", online::to_string(options_.recalibration_method)));
+  pnh_.getParam("estimate_jaw_opening", options_.estimate_jaw_opening);
+  pnh_.getParam("use_side_lines", options_.use_side_lines);
+  options_.corners.side_edges = options_.use_side_lines;
+  options_.validate();
+  for (const auto& d : kDoubles) pnh_.setParam(d.name, options_.*d.field);
+  pnh_.setParam("min_corners", options_.min_corners);
+  pnh_.setParam("filter", options_.filter);
+}
+
 SelfViewNode::SelfViewNode(ros::NodeHandle nh, ros::NodeHandle pnh)
-    : nh_(nh), pnh_(pnh), aux_pnh_(pnh), it_(pnh), updater_(nh, pnh, pnh.getNamespace()) {
+    : nh_(nh), pnh_(pnh), aux_pnh_(pnh), offline_pnh_(pnh), it_(pnh), updater_(nh, pnh, pnh.getNamespace()) {
   aux_pnh_.setCallbackQueue(&aux_queue_);
+  offline_pnh_.setCallbackQueue(&offline_queue_);
 
   gripper_frame_ = pnh_.param<std::string>("gripper_frame", "gripper");
   camera_frame_ = pnh_.param<std::string>("camera_frame", "camera_optical_frame");
@@ -95,23 +163,33 @@ SelfViewNode::SelfViewNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   gripper_file_ = load_gripper_file(gripper_path);
   hand_eye_ = load_hand_eye_file(hand_eye_path);
   points_ = hand_eye_.gripper_points.empty() ? nominal_gripper_points(gripper_file_) : hand_eye_.gripper_points;
-  save_file_ = pnh_.param<std::string>("save_file", hand_eye_path);
+  // The hand-eye result belongs to its camera (the single-image calibration
+  // takes f and kappa from the PCC image): as `selfview track`, use it.
+  camera_ = hand_eye_.camera ? *hand_eye_.camera : camera_file_.camera;
+  if (hand_eye_.camera) ROS_INFO("selfview: camera model from %s (its camera key)", hand_eye_path.c_str());
+  try {
+    save_file_ = node::save_target(hand_eye_path, pnh_.param<std::string>("save_file", ""));
+  } catch (const std::invalid_argument& e) {
+    fatal("parameter " + pnh_.resolveName("save_file") + ": " + e.what());
+  }
 
   plate_.rows = pnh_.param("plate/rows", scenario ? scenario->plate.rows : 8);
   plate_.cols = pnh_.param("plate/cols", scenario ? scenario->plate.cols : 8);
   plate_.pitch_m = pnh_.param("plate/pitch_m", scenario ? scenario->plate.pitch_m : 0.01);
   plate_.disc_diameter_m = pnh_.param("plate/disc_diameter_m", scenario ? scenario->plate.disc_diameter_m : 0.005);
+  plate_error_ = node::plate_refusal(plate_);
+  if (!plate_error_.empty()) ROS_ERROR("selfview: %s: ~calibrate_offline will refuse", plate_error_.c_str());
+  offline_timeout_s_ = pnh_.param("offline_timeout_s", 5.0);
+  pcc_gate_.min_corners = pnh_.param("offline/min_corners", pcc_gate_.min_corners);
+  pcc_gate_.max_plate_rms_px = pnh_.param("offline/max_plate_rms_px", pcc_gate_.max_plate_rms_px);
+  pcc_gate_.max_change_deg = pnh_.param("offline/max_change_deg", pcc_gate_.max_change_deg);
+  pcc_gate_.max_change_mm = pnh_.param("offline/max_change_mm", pcc_gate_.max_change_mm);
+  stamps_ = node::StampGuard(pnh_.param("max_future_stamp_s", 0.5));
 
   // --- the calibrator: options from the parameters (dynamic_reconfigure below) --
   try {
-    options_.update_method = online::parse_update_method(pnh_.param<std::string>("update_method", "iterated"));
-    options_.recalibration_method =
-        online::parse_recalibration_method(pnh_.param<std::string>("recalibration_method", "visp"));
-    options_.estimate_jaw_opening = pnh_.param("estimate_jaw_opening", false);
-    options_.use_side_lines = pnh_.param("use_side_lines", options_.use_side_lines);
-    options_.corners.side_edges = options_.use_side_lines;
-    options_.validate();
-    calibrator_ = std::make_unique<online::OnlineCalibrator>(camera_file_.camera, points_, gripper_file_.fingers,
+    read_online_options();
+    calibrator_ = std::make_unique<online::OnlineCalibrator>(camera_, points_, gripper_file_.fingers,
                                                              hand_eye_.cam_from_gripper, options_);
   } catch (const std::invalid_argument& e) {
     fatal(std::string("calibrator: ") + e.what());
@@ -140,8 +218,12 @@ SelfViewNode::SelfViewNode(ros::NodeHandle nh, ros::NodeHandle pnh)
     } else if (source_name_ == "v4l2") {
       v4l2::GrabberOptions g;
       g.device = pnh_.param<std::string>("v4l2/device", "/dev/video0");
-      g.width = pnh_.param("v4l2/width", camera_file_.camera.width);
-      g.height = pnh_.param("v4l2/height", camera_file_.camera.height);
+      g.width = pnh_.param("v4l2/width", camera_.width);
+      g.height = pnh_.param("v4l2/height", camera_.height);
+      if (g.width != camera_.width || g.height != camera_.height)
+        fatal("parameters " + pnh_.resolveName("v4l2/width") + ", v4l2/height: " + std::to_string(g.width) + "x" +
+              std::to_string(g.height) + " is not the calibrated size " + std::to_string(camera_.width) + "x" +
+              std::to_string(camera_.height) + " of " + camera_path);
       g.pixel_format = v4l2::parse_pixel_format(pnh_.param<std::string>("v4l2/pixel_format", "GREY"));
       g.fps = pnh_.param("v4l2/fps", 30.0);
       g.buffers = pnh_.param("v4l2/buffers", 4);
@@ -162,15 +244,19 @@ SelfViewNode::SelfViewNode(ros::NodeHandle nh, ros::NodeHandle pnh)
 
   updater_.setHardwareID("selfview/" + source_name_);
   updater_.add("selfview", this, &SelfViewNode::diagnose);
+  // The server reads the parameters read_online_options() wrote: what is in force.
   reconf_ = std::make_unique<dynamic_reconfigure::Server<SelfviewConfig>>(reconf_mutex_, aux_pnh_);
   reconf_->setCallback([this](SelfviewConfig& c, uint32_t level) { reconfigure(c, level); });
-  srv_offline_ = aux_pnh_.advertiseService("calibrate_offline", &SelfViewNode::srv_calibrate_offline, this);
+  srv_offline_ = offline_pnh_.advertiseService("calibrate_offline", &SelfViewNode::srv_calibrate_offline, this);
   srv_save_ = aux_pnh_.advertiseService("save", &SelfViewNode::srv_save, this);
   srv_reset_ = aux_pnh_.advertiseService("reset", &SelfViewNode::srv_reset, this);
   diag_timer_ = aux_pnh_.createWallTimer(ros::WallDuration(pnh_.param("diagnostic_interval_s", 0.5)),
                                          [this](const ros::WallTimerEvent&) { updater_.force_update(); });
   aux_spinner_ = std::make_unique<ros::AsyncSpinner>(1, &aux_queue_);
   aux_spinner_->start();
+  offline_spinner_ = std::make_unique<ros::AsyncSpinner>(1, &offline_queue_);
+  offline_spinner_->start();
+  last_measured_wall_ = wall_now();
 
   ROS_INFO("selfview: %s -> tf %s -> %s", source_->describe().c_str(), gripper_frame_.c_str(), camera_frame_.c_str());
   source_->start([this](const SourceFrame& f) { on_frame(f); });
@@ -178,54 +264,60 @@ SelfViewNode::SelfViewNode(ros::NodeHandle nh, ros::NodeHandle pnh)
 
 SelfViewNode::~SelfViewNode() {
   if (source_) source_->stop();
+  if (offline_spinner_) offline_spinner_->stop();
   if (aux_spinner_) aux_spinner_->stop();
 }
 
 void SelfViewNode::on_frame(const SourceFrame& f) {
+  std::unique_lock<std::mutex> lock(mutex_);
+  try {
+    process_frame(f);
+  } catch (const std::exception& e) {
+    // Nothing a frame carries may end the source's thread (std::terminate).
+    refuse(std::string("frame processing failed: ") + e.what());
+  }
+}
+
+void SelfViewNode::refuse(const std::string& why) {
+  ++refused_;
+  last_frame_refused_ = true;
+  last_refusal_ = why;
+  ROS_WARN_THROTTLE(2.0, "selfview: frame refused: %s", why.c_str());
+}
+
+void SelfViewNode::process_frame(const SourceFrame& f) {
   const double cpu0 = thread_cpu_s();
   const auto w0 = std::chrono::steady_clock::now();
-  std::unique_lock<std::mutex> lock(mutex_);
   ++frames_;
-  push(frame_times_, ros::WallTime::now().toSec());
+  push(frame_times_, wall_now());
   last_frame_wall_ = ros::WallTime::now();
   any_frame_ = true;
 
-  if (offline_pending_ && (f.parked || !offline_wants_parked_)) {
-    // ~calibrate_offline: this frame shows the gripper parked on the plate.
-    offline_pending_ = false;
-    const auto pcc = online::calibrate_pcc_image(camera_file_.camera, plate_, points_, gripper_file_.fingers, f.grey,
-                                                 calibrator_->estimate());
-    if (pcc.ok) {
-      calibrator_->set_reference(pcc.cam_from_gripper);
-      hand_eye_.cam_from_gripper = pcc.cam_from_gripper;
-      hand_eye_.method = "pcc_image";
-      offline_ok_ = true;
-      offline_answer_ = "PCC from " + std::to_string(pcc.corners) + " corners, plate from " +
-                        std::to_string(pcc.discs) + " discs (" + fmt("%.3f", pcc.plate_rms_px) + " px rms)";
-    } else {
-      offline_ok_ = false;
-      offline_answer_ = "PCC solve failed: " + pcc.reason;
-    }
-    offline_cv_.notify_all();
-    return;  // no on-line estimate from a parked frame
-  }
+  if (!f.refused.empty()) return refuse(f.refused);
+  const node::StampVerdict sv = stamps_.check(f.stamp.toSec(), ros::Time::now().toSec());
+  if (sv != node::StampVerdict::kOk)
+    return refuse(std::string(node::to_string(sv)) + " (" + fmt("%.6f", f.stamp.toSec()) + " s)");
+  const std::string size = node::frame_refusal(f.grey.cols, f.grey.rows, f.grey.channels(),
+                                               f.grey.depth() == CV_8U ? 8 : 16, camera_.width, camera_.height);
+  if (!size.empty()) return refuse(size);
+  last_frame_refused_ = false;
+
+  if (offline_pending_ && (f.parked || !offline_wants_parked_)) return offline_frame(f);
   if (f.parked) return;
 
-  online::OnlineResult r;
-  try {
-    r = calibrator_->process(f.grey, f.stamp.toSec(), jaw_opening_m_);
-  } catch (const std::exception& e) {
-    ROS_ERROR_THROTTLE(5.0, "selfview: frame rejected: %s", e.what());
-    return;
-  }
+  const online::OnlineResult r = calibrator_->process(f.grey, f.stamp.toSec(), jaw_opening_m_);
   last_ = r;
   have_result_ = true;
-  if (r.measured) {
-    // Only a transform measured from this frame is ever sent.
+  last_decision_ = node::decide_frame(r);
+  last_published_ = last_decision_.publish;
+  if (last_decision_.unverified) ++unverified_;
+  if (last_decision_.publish) {
+    // Only a transform measured and checked in this frame is ever sent.
+    last_measured_wall_ = wall_now();
     tf_.sendTransform(
         ros_conv::to_transform_msg(r.cam_from_gripper.inverse(), f.stamp, gripper_frame_, camera_frame_));
     ++tfs_;
-    push(tf_times_, ros::WallTime::now().toSec());
+    push(tf_times_, wall_now());
     const double latency_ms = (ros::Time::now() - f.stamp).toSec() * 1e3;
     push(latencies_ms_, latency_ms);
     if (publish_pose_ && pose_pub_.getNumSubscribers() > 0)
@@ -238,9 +330,37 @@ void SelfViewNode::on_frame(const SourceFrame& f) {
   cpu_s_ += cpu;
   if (latency_log_.is_open())
     latency_log_ << fmt("%.6f", f.stamp.toSec()) << ","
-                 << (r.measured ? fmt("%.4f", latencies_ms_.back()) : std::string("nan")) << ","
+                 << (last_decision_.publish ? fmt("%.4f", latencies_ms_.back()) : std::string("nan")) << ","
                  << fmt("%.4f", process_ms) << "," << fmt("%.4f", cpu * 1e3) << "," << online::to_string(r.mode)
-                 << "," << (r.measured ? 1 : 0) << "\n";
+                 << "," << (last_decision_.publish ? 1 : 0) << "\n";
+}
+
+// ~calibrate_offline: a frame that should show the gripper parked on the
+// plate. Its PCC result replaces the reference only when it passes the gate;
+// otherwise the next frame is tried (the sim parks again) until the service
+// times out with the last reason.
+void SelfViewNode::offline_frame(const SourceFrame& f) {
+  std::string why;
+  online::PccImageCalibration pcc;
+  try {
+    pcc = online::calibrate_pcc_image(camera_, plate_, points_, gripper_file_.fingers, f.grey, calibrator_->estimate());
+    why = node::pcc_refusal(pcc, calibrator_->reference(), pcc_gate_);
+  } catch (const std::exception& e) {
+    why = std::string("PCC solve failed: ") + e.what();
+  }
+  if (!why.empty()) {
+    offline_last_reason_ = why;
+    if (offline_wants_parked_) source_->request_parked_frame();
+    return;
+  }
+  offline_pending_ = false;
+  calibrator_->set_reference(pcc.cam_from_gripper);
+  hand_eye_.cam_from_gripper = pcc.cam_from_gripper;
+  hand_eye_.method = "pcc_image";
+  offline_ok_ = true;
+  offline_answer_ = "PCC from " + std::to_string(pcc.corners) + " corners, plate from " + std::to_string(pcc.discs) +
+                    " discs (" + fmt("%.3f", pcc.plate_rms_px) + " px rms)";
+  offline_cv_.notify_all();
 }
 
 void SelfViewNode::publish_debug(const SourceFrame& f, const online::OnlineResult& r) {
@@ -251,31 +371,42 @@ void SelfViewNode::publish_debug(const SourceFrame& f, const online::OnlineResul
   };
   if (!r.reason.empty()) lines.push_back(r.reason);
   const cv::Mat img =
-      node::draw_debug_image(f.grey, camera_file_.camera, points_, r.cam_from_gripper, r.corners, lines);
+      node::draw_debug_image(f.grey, camera_, points_, r.cam_from_gripper, r.corners, lines);
   std_msgs::Header h;
   h.stamp = f.stamp;
   h.frame_id = camera_frame_;
   debug_pub_.publish(cv_bridge::CvImage(h, sensor_msgs::image_encodings::BGR8, img).toImageMsg());
 }
 
+node::Health SelfViewNode::health_locked() const {
+  return node::health_at(wall_now(), last_measured_wall_, last_published_, last_.mode, options_.stale_after_s,
+                         options_.lost_after_s);
+}
+
 void SelfViewNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& stat) {
   std::lock_guard<std::mutex> lock(mutex_);
-  const double now = ros::WallTime::now().toSec();
+  const double now = wall_now();
   auto rate = [now](const std::deque<double>& t) {
     int n = 0;
     for (double x : t) n += (now - x <= 2.0) ? 1 : 0;
     return n / 2.0;
   };
   const double age = any_frame_ ? (ros::WallTime::now() - last_frame_wall_).toSec() : -1.0;
+  const node::Health health = health_locked();
   stat.add("source", source_->describe());
+  stat.add("health", node::to_string(health));
   stat.add("frame rate (Hz)", fmt("%.1f", rate(frame_times_)));
   stat.add("tf rate (Hz)", fmt("%.1f", rate(tf_times_)));
   stat.add("latency median (ms)", fmt("%.3f", quantile(latencies_ms_, 0.5)));
   stat.add("latency p99 (ms)", fmt("%.3f", quantile(latencies_ms_, 0.99)));
   stat.add("process median (ms)", fmt("%.3f", quantile(process_ms_, 0.5)));
   stat.add("frames", frames_);
+  stat.add("frames refused", refused_);
+  stat.add("frames unverified (too few corners)", unverified_);
   stat.add("tf sent", tfs_);
   stat.add("last frame age (s)", fmt("%.3f", age));
+  stat.add("since last measurement (s)", fmt("%.3f", now - last_measured_wall_));
+  if (!last_refusal_.empty()) stat.add("last refusal", last_refusal_);
   if (have_result_) {
     stat.add("mode", online::to_string(last_.mode));
     stat.add("delta (deg)", fmt("%.4f", last_.delta_deg));
@@ -283,104 +414,64 @@ void SelfViewNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& stat) {
     stat.add("corners used", last_.corners_used);
     stat.add("residual (px)", fmt("%.4f", last_.residual_px));
     stat.add("stale", last_.stale ? "true" : "false");
-    stat.add("reason", last_.reason);
+    stat.add("reason", last_decision_.why.empty() ? last_.reason : last_decision_.why);
   }
+  using diagnostic_msgs::DiagnosticStatus;
   if (!any_frame_) {
-    stat.summary(diagnostic_msgs::DiagnosticStatus::ERROR, "no frame from the source yet");
+    stat.summary(DiagnosticStatus::ERROR, std::string("no frame from the source yet (") + node::to_string(health) + ")");
   } else if (age > source_timeout_s_) {
-    stat.summary(diagnostic_msgs::DiagnosticStatus::ERROR,
-                 "source stopped: no frame for " + fmt("%.1f s", age) + "; no tf is sent");
-  } else if (have_result_ && last_.mode == online::OnlineMode::kLost) {
-    stat.summary(diagnostic_msgs::DiagnosticStatus::ERROR, "lost: " + last_.reason);
-  } else if (have_result_ && (!last_.measured || last_.stale)) {
-    stat.summary(diagnostic_msgs::DiagnosticStatus::WARN,
-                 std::string(online::to_string(last_.mode)) + (last_.stale ? " (stale)" : "") + ": " + last_.reason);
+    stat.summary(DiagnosticStatus::ERROR, "source stopped: no frame for " + fmt("%.1f s", age) + "; no tf is sent (" +
+                                              node::to_string(health) + ")");
+  } else if (last_frame_refused_) {
+    stat.summary(DiagnosticStatus::ERROR, "frame refused: " + last_refusal_ + " (" + node::to_string(health) + ")");
+  } else if (health == node::Health::kLost) {
+    stat.summary(DiagnosticStatus::ERROR, "lost: " + (last_decision_.why.empty() ? last_.reason : last_decision_.why));
+  } else if (health == node::Health::kHold || health == node::Health::kStale) {
+    stat.summary(DiagnosticStatus::WARN, std::string(node::to_string(health)) + ": " +
+                                             (last_decision_.why.empty() ? last_.reason : last_decision_.why));
   } else {
-    stat.summary(diagnostic_msgs::DiagnosticStatus::OK,
-                 std::string(have_result_ ? online::to_string(last_.mode) : "starting") + ", delta " +
-                     fmt("%.3f deg", last_.delta_deg) + ", d " + fmt("%.3f mm", last_.d_mm));
+    stat.summary(DiagnosticStatus::OK, std::string(node::to_string(health)) + ", delta " +
+                                           fmt("%.3f deg", last_.delta_deg) + ", d " + fmt("%.3f mm", last_.d_mm));
   }
 }
 
 void SelfViewNode::reconfigure(SelfviewConfig& c, uint32_t) {
+  // No parameter server call here: the frame thread waits on this mutex.
   std::lock_guard<std::mutex> lock(mutex_);
-  if (!reconfigured_) {
-    // First call (start-up): a setting not given as a parameter keeps the
-    // calibrator's default (OnlineOptions is the one place defaults live),
-    // not the .cfg file's copy of it.
-    reconfigured_ = true;
-    const online::OnlineOptions d = options_;
-    auto keep = [&](const char* name, auto& field, auto value) {
-      if (!pnh_.hasParam(name)) field = value;
-    };
-    keep("update_limit_deg", c.update_limit_deg, d.update_limit_deg);
-    keep("update_limit_mm", c.update_limit_mm, d.update_limit_mm);
-    keep("recalibrate_limit_deg", c.recalibrate_limit_deg, d.recalibrate_limit_deg);
-    keep("recalibrate_limit_mm", c.recalibrate_limit_mm, d.recalibrate_limit_mm);
-    keep("max_prediction_offset_px", c.max_prediction_offset_px, d.max_prediction_offset_px);
-    keep("max_reprojection_px", c.max_reprojection_px, d.max_reprojection_px);
-    keep("max_residual_px", c.max_residual_px, d.max_residual_px);
-    keep("min_corners", c.min_corners, d.min_corners);
-    keep("filter", c.filter, d.filter);
-    keep("filter_time_constant_s", c.filter_time_constant_s, d.filter_time_constant_s);
-    keep("jump_threshold", c.jump_threshold, d.jump_threshold);
-    keep("stale_after_s", c.stale_after_s, d.stale_after_s);
-    keep("lost_after_s", c.lost_after_s, d.lost_after_s);
-    keep("sigma_px", c.sigma_px, d.sigma_px);
-  }
   online::OnlineOptions o = options_;
-  o.update_limit_deg = c.update_limit_deg;
-  o.update_limit_mm = c.update_limit_mm;
-  o.recalibrate_limit_deg = c.recalibrate_limit_deg;
-  o.recalibrate_limit_mm = c.recalibrate_limit_mm;
-  o.max_prediction_offset_px = c.max_prediction_offset_px;
-  o.max_reprojection_px = c.max_reprojection_px;
-  o.max_residual_px = c.max_residual_px;
-  o.min_corners = c.min_corners;
-  o.filter = c.filter;
-  o.filter_time_constant_s = c.filter_time_constant_s;
-  o.jump_threshold = c.jump_threshold;
-  o.stale_after_s = c.stale_after_s;
-  o.lost_after_s = c.lost_after_s;
-  o.sigma_px = c.sigma_px;
+  from_config(c, o);
   try {
     if (calibrator_) calibrator_->set_options(o);
     options_ = o;
   } catch (const std::invalid_argument& e) {
     ROS_ERROR("selfview: reconfigure refused: %s (keeping the previous settings)", e.what());
-    // Report what is in force, not what was asked.
-    c.update_limit_deg = options_.update_limit_deg;
-    c.update_limit_mm = options_.update_limit_mm;
-    c.recalibrate_limit_deg = options_.recalibrate_limit_deg;
-    c.recalibrate_limit_mm = options_.recalibrate_limit_mm;
-    c.max_prediction_offset_px = options_.max_prediction_offset_px;
-    c.max_reprojection_px = options_.max_reprojection_px;
-    c.max_residual_px = options_.max_residual_px;
-    c.min_corners = options_.min_corners;
-    c.filter = options_.filter;
-    c.filter_time_constant_s = options_.filter_time_constant_s;
-    c.jump_threshold = options_.jump_threshold;
-    c.stale_after_s = options_.stale_after_s;
-    c.lost_after_s = options_.lost_after_s;
-    c.sigma_px = options_.sigma_px;
+    to_config(options_, c);  // report what is in force, not what was asked
   }
 }
 
 bool SelfViewNode::srv_calibrate_offline(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res) {
+  if (!plate_error_.empty()) {
+    res.success = false;
+    res.message = "refused: " + plate_error_;
+    return true;
+  }
   std::unique_lock<std::mutex> lock(mutex_);
   offline_pending_ = true;
   offline_answer_.reset();
+  offline_last_reason_ = "no frame";
   // The simulated robot parks the gripper for one frame: wait for that frame.
   offline_wants_parked_ = source_->request_parked_frame();
-  const double timeout = pnh_.param("offline_timeout_s", 5.0);
-  if (!offline_cv_.wait_for(lock, std::chrono::duration<double>(timeout), [this] { return offline_answer_.has_value(); })) {
+  if (!offline_cv_.wait_for(lock, std::chrono::duration<double>(offline_timeout_s_),
+                            [this] { return offline_answer_.has_value(); })) {
     offline_pending_ = false;
     res.success = false;
-    res.message = "no frame within " + fmt("%.1f s", timeout);
-    return true;
+    res.message = "no frame passed within " + fmt("%.1f s", offline_timeout_s_) + " (last: " + offline_last_reason_ +
+                  "); the reference is unchanged";
+  } else {
+    res.success = offline_ok_;
+    res.message = *offline_answer_;
   }
-  res.success = offline_ok_;
-  res.message = *offline_answer_;
+  lock.unlock();
   ROS_INFO("selfview: calibrate_offline: %s", res.message.c_str());
   return true;
 }
@@ -389,13 +480,17 @@ bool SelfViewNode::srv_save(std_srvs::Trigger::Request&, std_srvs::Trigger::Resp
   HandEyeFile f;
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    f = hand_eye_;
-    f.cam_from_gripper = calibrator_->estimate();
-    if (have_result_) {
-      f.covariance = last_.covariance;
-      f.tcp_covariance_m2 = last_.tcp_covariance;
-      f.rms_px = last_.residual_px;
+    const std::string why = node::save_refusal(health_locked(), last_.covariance);
+    if (!why.empty()) {
+      res.success = false;
+      res.message = why + "; " + save_file_ + " unchanged";
+      return true;
     }
+    f = hand_eye_;
+    f.cam_from_gripper = last_.cam_from_gripper;
+    f.covariance = last_.covariance;
+    f.tcp_covariance_m2 = last_.tcp_covariance;
+    f.rms_px = last_.residual_px;
     f.method = "online";
     f.source = "selfview node (" + source_name_ + "), ~save";
     f.gripper_points = points_;
@@ -414,6 +509,8 @@ bool SelfViewNode::srv_save(std_srvs::Trigger::Request&, std_srvs::Trigger::Resp
 bool SelfViewNode::srv_reset(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res) {
   std::lock_guard<std::mutex> lock(mutex_);
   calibrator_->reset();
+  last_published_ = false;
+  last_measured_wall_ = wall_now();  // the reference, as at the start
   res.success = true;
   res.message = "back to the off-line calibration";
   return true;

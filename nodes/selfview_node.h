@@ -1,7 +1,9 @@
 // The selfview node (the same class runs as `selfview_node` and as nodelet
 // `selfview/SelfViewNodelet`): parameters -> source -> OnlineCalibrator ->
 // tf, ~pose, ~debug_image, /diagnostics; services ~calibrate_offline, ~save,
-// ~reset; limits and filter through dynamic_reconfigure. No math here.
+// ~reset; limits and filter through dynamic_reconfigure. No math here, and
+// the decisions are node/policy.h's (config/README.md, "The node's health
+// policy").
 #pragma once
 
 #include <condition_variable>
@@ -23,6 +25,7 @@
 #include <tf2_ros/transform_broadcaster.h>
 
 #include "selfview/calib/files.h"
+#include "selfview/node/policy.h"
 #include "selfview/online/calibrator.h"
 #include "selfview/SelfviewConfig.h"
 #include "sources.h"
@@ -38,6 +41,11 @@ class SelfViewNode {
 
  private:
   void on_frame(const SourceFrame& f);
+  void process_frame(const SourceFrame& f);  // with mutex_ held
+  void offline_frame(const SourceFrame& f);
+  void refuse(const std::string& why);
+  node::Health health_locked() const;
+  void read_online_options();
   void publish_debug(const SourceFrame& f, const online::OnlineResult& r);
   void diagnose(diagnostic_updater::DiagnosticStatusWrapper& stat);
   void reconfigure(SelfviewConfig& config, uint32_t level);
@@ -47,17 +55,22 @@ class SelfViewNode {
 
   ros::NodeHandle nh_, pnh_;
   // Services, diagnostics and reconfigure run on their own queue and thread,
-  // so a long frame never delays them and they can wait for a frame.
-  ros::CallbackQueue aux_queue_;
-  ros::NodeHandle aux_pnh_;
-  std::unique_ptr<ros::AsyncSpinner> aux_spinner_;
+  // so a long frame never delays them; ~calibrate_offline, which waits for
+  // frames, has a queue and thread of its own so that it delays none of them.
+  ros::CallbackQueue aux_queue_, offline_queue_;
+  ros::NodeHandle aux_pnh_, offline_pnh_;
+  std::unique_ptr<ros::AsyncSpinner> aux_spinner_, offline_spinner_;
 
   std::string gripper_frame_, camera_frame_, source_name_, save_file_;
   CameraFile camera_file_;
+  CameraModel camera_;  // hand_eye.yaml's camera when it has one, else camera.yaml's
   GripperFile gripper_file_;
   HandEyeFile hand_eye_;
   std::vector<GripperPoint> points_;
   Plate plate_;
+  std::string plate_error_;  // why ~calibrate_offline cannot detect this plate (plate/* parameters)
+  node::PccGate pcc_gate_;
+  double offline_timeout_s_ = 5.0;
   std::optional<double> jaw_opening_m_;
   double source_timeout_s_ = 1.0;
   bool publish_pose_ = true;
@@ -67,7 +80,14 @@ class SelfViewNode {
   online::OnlineOptions options_;
   online::OnlineResult last_;
   bool have_result_ = false;
-  bool reconfigured_ = false;
+  node::FrameDecision last_decision_;
+  node::StampGuard stamps_;
+  // Health by the wall clock: the last published measurement (or the start / ~reset).
+  double last_measured_wall_ = 0.0;
+  bool last_published_ = false;
+  bool last_frame_refused_ = false;
+  std::string last_refusal_;
+  long refused_ = 0, unverified_ = 0;
 
   // Statistics over the last frames (diagnostics, benchmark log).
   std::deque<double> frame_times_, latencies_ms_, process_ms_;
@@ -82,6 +102,7 @@ class SelfViewNode {
   bool offline_pending_ = false;
   bool offline_wants_parked_ = false;
   std::optional<std::string> offline_answer_;
+  std::string offline_last_reason_;
   bool offline_ok_ = false;
   std::condition_variable offline_cv_;
 

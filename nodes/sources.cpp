@@ -5,6 +5,7 @@
 #include <cv_bridge/cv_bridge.h>
 #include <sensor_msgs/image_encodings.h>
 
+#include "selfview/node/policy.h"
 #include "selfview/ros/conversions.h"
 
 namespace selfview {
@@ -55,6 +56,21 @@ class V4l2Source final : public FrameSource {
   std::thread thread_;
 };
 
+/// Why an image message cannot be read as a camera image (empty: it can).
+std::string layout_refusal(const sensor_msgs::Image& m) {
+  namespace enc = sensor_msgs::image_encodings;
+  if (!(enc::isMono(m.encoding) || enc::isColor(m.encoding) || enc::isBayer(m.encoding)))
+    return "encoding '" + m.encoding + "' is not a camera image (mono, colour or bayer)";
+  int bytes = 0;
+  try {
+    bytes = enc::numChannels(m.encoding) * enc::bitDepth(m.encoding) / 8;
+  } catch (const std::exception& e) {
+    return "encoding '" + m.encoding + "': " + e.what();
+  }
+  const std::string why = node::image_layout_refusal(m.width, m.height, m.step, static_cast<long>(m.data.size()), bytes);
+  return why.empty() ? why : "image " + m.encoding + ": " + why;
+}
+
 class TopicSource final : public FrameSource {
  public:
   TopicSource(ros::NodeHandle nh, std::string topic, std::string transport)
@@ -62,14 +78,17 @@ class TopicSource final : public FrameSource {
   void start(Callback cb) override {
     sub_ = it_.subscribe(topic_, 2,
                          [cb](const sensor_msgs::ImageConstPtr& msg) {
+                           std::string why = layout_refusal(*msg);
                            cv_bridge::CvImageConstPtr img;
-                           try {
-                             img = cv_bridge::toCvShare(msg, sensor_msgs::image_encodings::MONO8);
-                           } catch (const cv_bridge::Exception& e) {
-                             ROS_ERROR_THROTTLE(5.0, "selfview: image %s: %s", msg->encoding.c_str(), e.what());
-                             return;
+                           if (why.empty()) {
+                             try {
+                               img = cv_bridge::toCvShare(msg, sensor_msgs::image_encodings::MONO8);
+                             } catch (const std::exception& e) {
+                               why = "encoding " + msg->encoding + ": " + e.what();
+                             }
                            }
-                           cb(SourceFrame{img->image, msg->header.stamp, false});
+                           if (!why.empty()) return cb(SourceFrame{cv::Mat(), msg->header.stamp, false, why});
+                           cb(SourceFrame{img->image, msg->header.stamp, false, {}});
                          },
                          ros::VoidPtr(), image_transport::TransportHints(transport_));
   }

@@ -22,9 +22,13 @@
 namespace selfview {
 
 struct SourceFrame {
+  SourceFrame() = default;
+  SourceFrame(cv::Mat g, ros::Time t, bool p = false, std::string why = {})
+      : grey(std::move(g)), stamp(t), parked(p), refused(std::move(why)) {}
   cv::Mat grey;
   ros::Time stamp;      ///< capture time
   bool parked = false;  ///< the sim's answer to request_parked_frame(): a PCC image
+  std::string refused;  ///< non-empty: the source could not make a frame of what it got, and why
 };
 
 class FrameSource {
@@ -41,7 +45,9 @@ class FrameSource {
 
 /// `v4l2`: the grabber on its own thread; reconnects on its own.
 std::unique_ptr<FrameSource> make_v4l2_source(const v4l2::GrabberOptions& opt);
-/// `topic`: image_transport subscription to `topic` (mono8 or convertible).
+/// `topic`: image_transport subscription to `topic`: mono8, or a mono, colour
+/// or bayer encoding cv_bridge converts to it. Anything else, a row step
+/// shorter than the width or truncated data is passed on as a refused frame.
 std::unique_ptr<FrameSource> make_topic_source(ros::NodeHandle nh, const std::string& topic,
                                                const std::string& transport);
 /// `sim`: renders at `fps`, publishes the truth as tf gripper_frame -> truth_frame.

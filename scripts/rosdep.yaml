@@ -40,7 +40,7 @@ rospy: {debian: [python3-rospy]}
 rostest: {debian: [python3-rostest, librostest-dev]}
 shfmt: {debian: [shfmt]}
 sensor_msgs: {debian: [libsensor-msgs-dev, python3-sensor-msgs]}
-std_srvs: {debian: [libstd-srvs-dev]}
+std_srvs: {debian: [libstd-srvs-dev, python3-std-srvs]}
 tf2: {debian: [libtf2-dev]}
 tf2_eigen: {debian: [libtf2-eigen-dev]}
 tf2_geometry_msgs: {debian: [libtf2-geometry-msgs-dev]}

@@ -1,42 +1,25 @@
 #!/usr/bin/env python3
 """source:=topic: images on a topic (as usb_cam or a bag gives them) get a tf stamped with each image's
 stamp, matching the rendered frame's truth; when the images stop, so does the tf, and diagnostics say ERROR."""
-import json
 import os
 import subprocess
 import sys
-import tempfile
 import threading
 import unittest
 
-import matplotlib
-matplotlib.use("Agg")
-import matplotlib.image
 import numpy as np
-import rospkg
 import rospy
 import rostest
 from diagnostic_msgs.msg import DiagnosticArray
 from sensor_msgs.msg import Image
 from tf2_msgs.msg import TFMessage
 
-from selfview_rostest_util import find_exe
+from selfview_rostest_util import exported_scenario, find_exe
 
 
 class TopicSource(unittest.TestCase):
     def test_topic_source(self):
-        pkg = rospkg.RosPack().get_path("selfview")
-        d = tempfile.mkdtemp(prefix="selfview_topic_")
-        scenario = os.path.join(pkg, "config", "scenarios", "paper.yaml")
-        subprocess.run([find_exe("selfview"), "export-config", scenario, "--out", d], check=True, capture_output=True)
-        subprocess.run([find_exe("selfview"), "render", scenario, "--kind", "online", "--count", "1", "--out", d],
-                       check=True, capture_output=True)
-        truth = np.array(json.load(open(os.path.join(d, "online_0000.json")))["cam_from_gripper"])
-        grey = matplotlib.image.imread(os.path.join(d, "online_0000.png"))
-        if grey.dtype != np.uint8:
-            grey = np.round(grey * 255.0).astype(np.uint8)
-        if grey.ndim == 3:
-            grey = grey[:, :, 0]
+        d, grey, truth = exported_scenario("selfview_topic_")
 
         rospy.init_node("test_topic_source")
         tfs, diag, lock = [], [], threading.Lock()
