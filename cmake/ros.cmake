@@ -1,12 +1,15 @@
 # selfview_ros: the ROS layer. Its ROS-free half, selfview_node_parts (the
-# simulated image source, the debug drawing; built and tested with plain CMake
-# too), and with catkin the conversions (include/selfview/ros, header-only),
+# simulated image source, the debug drawing, the health/stamp/save policy;
+# built and tested with plain CMake too), and with catkin the conversions (include/selfview/ros, header-only),
 # the node library selfview_ros, the node and the nodelet, the rostests.
-selfview_add_library(selfview_node_parts src/node/sim_source.cpp src/node/debug_draw.cpp)
-target_link_libraries(selfview_node_parts PUBLIC selfview_detect selfview_sim PRIVATE yaml-cpp)
+selfview_add_library(selfview_node_parts src/node/sim_source.cpp src/node/debug_draw.cpp src/node/policy.cpp)
+target_link_libraries(selfview_node_parts PUBLIC selfview_detect selfview_online selfview_sim PRIVATE yaml-cpp)
 if(SELFVIEW_BUILD_TESTS)
   selfview_add_gtest(test_node_parts test/test_node_parts.cpp)
   target_link_libraries(test_node_parts selfview_node_parts)
+  selfview_add_gtest(test_io test/test_io.cpp)
+  selfview_add_gtest(test_node_policy test/test_node_policy.cpp)
+  target_link_libraries(test_node_policy selfview_node_parts)
 endif()
 
 # --- with catkin: conversions, the node and nodelet, rostests ------------------
@@ -53,5 +56,8 @@ if(SELFVIEW_ROS)
     add_rostest_gtest(test_v4l2_source test/rostest/v4l2_source.test test/rostest/test_v4l2_source.cpp nodes/sources.cpp)
     target_include_directories(test_v4l2_source PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/test ${CMAKE_CURRENT_SOURCE_DIR}/nodes)
     target_link_libraries(test_v4l2_source selfview_node_parts selfview_v4l2 ${catkin_LIBRARIES} GTest::gtest)
+    add_rostest(test/rostest/node_data_safety.test)
+    add_rostest(test/rostest/node_fuzz.test)
+    add_rostest(test/rostest/node_step_drift.test)
   endif()
 endif()

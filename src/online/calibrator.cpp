@@ -437,11 +437,20 @@ OnlineResult OnlineCalibrator::Impl::solve(std::vector<detect::CornerObservation
 
   Eigen::Isometry3d measured;
   Matrix6d cov = f.fit.covariance;
+  const bool recal = choose_recalibration(f.fit, f.idx.size(), &r);
+  // sigma_px <= 0 takes the noise from the residual, which a solve without
+  // redundancy (3 corners: 6 equations, 6 unknowns) cannot give: then there
+  // is no covariance, and no measurement.
+  const int unknowns = joint ? 7 : 6;
+  if (!(opt.sigma_px > 0.0) && 2 * int(f.idx.size()) <= unknowns)
+    return hold(r, "no covariance: sigma_px <= 0 estimates the noise from the residual, which " +
+                       std::to_string(f.idx.size()) + " corners cannot give", stamp);
+  if (!cov.allFinite()) return hold(r, "no finite covariance", stamp);
   std::string why;
-  const bool ok = choose_recalibration(f.fit, f.idx.size(), &r)
-                      ? recalibrate(u, corners, f, lo, &r, &measured, &cov, &why)
-                      : update(u, f, points_only_cov, stamp, &r, &measured, &cov, &why);
+  const bool ok = recal ? recalibrate(u, corners, f, lo, &r, &measured, &cov, &why)
+                        : update(u, f, points_only_cov, stamp, &r, &measured, &cov, &why);
   if (!ok) return hold(r, why, stamp);
+  if (!cov.allFinite()) return hold(r, "no finite covariance", stamp);
   return publish(r, measured, cov, stamp);
 }
 
@@ -623,7 +632,7 @@ bool OnlineCalibrator::Impl::update(const UsedCorners& u, const CornerFit& f, co
 OnlineResult OnlineCalibrator::Impl::publish(OnlineResult r, const Eigen::Isometry3d& measured, const Matrix6d& cov,
                                              double stamp) {
   estimate = measured;
-  covariance = cov.allFinite() ? cov : Matrix6d::Zero();
+  covariance = cov;
   last_measured_s = stamp;
   r.measured = true;
   r.stale = false;
