@@ -66,6 +66,9 @@
   <test_depend>benchmark</test_depend>
   <test_depend>opencv-doc</test_depend>
   <test_depend>shfmt</test_depend>
+  <!-- The sanitizer build and the libFuzzer targets (scripts/test, option sanitize): clang,
+       libFuzzer and the OpenMP that the imported targets compile with (-fopenmp). -->
+  <test_depend>clang</test_depend>
 
   <export>
     <nodelet plugin="${prefix}/nodelet_plugins.xml"/>
