@@ -69,6 +69,10 @@ TEST(SimTimeline, ErrorsNameFileAndKey) {
   EXPECT_EQ(msg("version: 1\nevents:\n  - {t_s: x, axis_in_cam: [0, 1, 0], angle_rad: 0}\n"),
             "tl.yaml: events[0].t_s: must be a number, got 'x'");
   EXPECT_EQ(msg("events: []\n"), "tl.yaml: version: missing (must be 1)");
+  // A list or a map where a string belongs (found by fuzz_timeline): a FileError, not yaml-cpp's exception.
+  EXPECT_EQ(msg("version: 1\nevents:\n  - {t_s: 1, type: [0, 0, 1]}\n"), "tl.yaml: events[0].type: must be a string");
+  EXPECT_EQ(msg("version: 1\nevents:\n  - {name: {a: 1}, t_s: 1, type: blackout, duration_s: 1}\n"),
+            "tl.yaml: events[0].name: must be a string");
   EXPECT_EQ(msg("version: 1\nevents:\n  - {t_s: 1, type: blackout}\n"), "tl.yaml: events[0].duration_s: missing");
   EXPECT_THROW(load_sim_timeline("/nonexistent/timeline.yaml"), FileError);
   // The shipped demo timeline parses.

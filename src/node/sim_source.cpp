@@ -42,6 +42,10 @@ struct Reader {
     if (!std::isfinite(v)) bad(key, "must be finite");
     return v;
   }
+  std::string text(const YAML::Node& n, const std::string& key) const {
+    if (!n.IsScalar()) bad(key, "must be a string");
+    return n.Scalar();
+  }
   Eigen::Vector3d vec3(const YAML::Node& n, const std::string& key) const {
     if (!n || !n.IsSequence() || n.size() != 3) bad(key, "must be 3 numbers");
     return {number(n[0], key + "[0]"), number(n[1], key + "[1]"), number(n[2], key + "[2]")};
@@ -91,11 +95,11 @@ SimTimeline parse_sim_timeline(const std::string& text, const std::string& name)
     const YAML::Node n = ev[i];
     if (!n.IsMap()) r.bad(k, "must be a map");
     SimEvent e;
-    e.name = n["name"] ? n["name"].as<std::string>() : k;
+    e.name = n["name"] ? r.text(n["name"], k + ".name") : k;
     if (!n["t_s"]) r.bad(k + ".t_s", "missing");
     e.t_s = r.number(n["t_s"], k + ".t_s");
     if (e.t_s < 0.0) r.bad(k + ".t_s", "must be >= 0");
-    const std::string type = n["type"] ? n["type"].as<std::string>() : "disturb";
+    const std::string type = n["type"] ? r.text(n["type"], k + ".type") : "disturb";
     if (type == "disturb") {
       e.type = SimEventType::kDisturb;
       if (!n["axis_in_cam"]) r.bad(k + ".axis_in_cam", "missing");
