@@ -165,3 +165,6 @@ else()
     RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
   install(DIRECTORY include/selfview DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 endif()
+
+# Sanitizer and fuzzing builds (off unless asked for).
+include(cmake/hardening.cmake)

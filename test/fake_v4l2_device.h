@@ -302,7 +302,7 @@ class FakeV4l2Device final : public Device {
         pending_.pop_front();
         auto& buf = buffers_[static_cast<size_t>(i)];
         const size_t n = std::min(buf.size(), f.bytes.size());
-        std::memcpy(buf.data(), f.bytes.data(), n);
+        if (n > 0) std::memcpy(buf.data(), f.bytes.data(), n);  // an empty frame has no data()
         b->index = static_cast<std::uint32_t>(i);
         b->bytesused = f.bytesused ? *f.bytesused : static_cast<std::uint32_t>(f.bytes.size());
         b->flags = V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC | (f.error ? V4L2_BUF_FLAG_ERROR : 0);
