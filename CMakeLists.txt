@@ -112,3 +112,5 @@ include(cmake/ros.cmake)
 include(cmake/bench.cmake)
 include(cmake/install.cmake)
 include(cmake/checks.cmake)
+# Sanitizer and fuzzing builds (off unless asked for).
+include(cmake/hardening.cmake)

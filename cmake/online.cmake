@@ -4,6 +4,7 @@ selfview_add_library(selfview_online
   src/online/pose.cpp
   src/online/jaw.cpp
   src/online/calibrator.cpp
+  src/online/points_file.cpp
   src/online/offline.cpp
   src/online/options_file.cpp)
 target_link_libraries(selfview_online PUBLIC selfview_detect selfview_calib PRIVATE yaml-cpp ${VISP_LIBRARIES})
