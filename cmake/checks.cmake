@@ -39,7 +39,7 @@ if(SELFVIEW_BUILD_TESTS AND NOT SELFVIEW_ROS)
     COMMAND ${CMAKE_COMMAND} -DINCLUDE_DIR=${CMAKE_CURRENT_SOURCE_DIR}/test/layout/include
             -DDIRS=online -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake/check_product_headers.cmake)
   set_tests_properties(product_headers_rejects_json PROPERTIES
-    PASS_REGULAR_EXPRESSION "leaks_json.h: includes nlohmann-json")
+    PASS_REGULAR_EXPRESSION "leaks_json\\.h: includes[ \n]+nlohmann-json")
 
   # examples/: built against the installed package (product layers only) and
   # run on rendered frames.
