@@ -76,6 +76,27 @@ def call(name, srv, timeout=20.0):
     return rospy.ServiceProxy("/" + name + "/" + srv, Trigger)()
 
 
+def generated_config_module():
+    """selfview.cfg.SelfviewConfig, the module dynamic_reconfigure generates into the devel space.
+
+    A fresh workspace caches its PYTHONPATH when it is first configured, before that module
+    exists, so the test also looks in each CMAKE_PREFIX_PATH entry's lib/python3/dist-packages.
+    """
+    try:
+        from selfview.cfg import SelfviewConfig
+        return SelfviewConfig
+    except ImportError:
+        pass
+    for prefix in os.environ.get("CMAKE_PREFIX_PATH", "").split(os.pathsep):
+        d = os.path.join(prefix, "lib", "python3", "dist-packages")
+        if os.path.isfile(os.path.join(d, "selfview", "cfg", "SelfviewConfig.py")):
+            sys.path.insert(0, d)
+            from selfview.cfg import SelfviewConfig
+            return SelfviewConfig
+    raise ImportError("selfview.cfg.SelfviewConfig: not on sys.path nor under CMAKE_PREFIX_PATH=%r"
+                      % os.environ.get("CMAKE_PREFIX_PATH", ""))
+
+
 class DataSafety(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
@@ -121,7 +142,7 @@ class DataSafety(unittest.TestCase):
 
     def test_cfg_defaults_are_online_yaml(self):
         # rqt_reconfigure's "defaults" are the generated module's: the same numbers.
-        from selfview.cfg import SelfviewConfig
+        SelfviewConfig = generated_config_module()
         online = yaml.safe_load(open(os.path.join(self.pkg, "config", "online.yaml")))
         defaults = SelfviewConfig.defaults
         for key in RECONFIGURABLE:
