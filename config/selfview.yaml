@@ -11,7 +11,7 @@ v4l2:
   pixel_format: GREY         # GREY | YUYV (luma used) | MJPG (decoded to grey)
   fps: 30.0                  # requested frame rate (a wish: not every driver can set it)
   buffers: 4                 # mmap ring size
-  timeout_ms: 1000           # poll timeout; the device is reopened with back-off when it disappears
+  timeout_ms: 1000           # no frame for this long reopens the stream (with back-off), as does an error; at least two frame periods at fps
 topic:
   image: image_raw           # sensor_msgs/Image (mono8 or convertible), resolved in the node's namespace
   transport: raw             # image_transport hint: raw | compressed | ...
