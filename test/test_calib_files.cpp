@@ -7,6 +7,8 @@
 #include <fstream>
 #include <regex>
 
+#include <unistd.h>
+
 #include "paper_scenario.h"
 #include "selfview/calib/files.h"
 #include "selfview/calib/hand_eye.h"
@@ -23,7 +25,10 @@ std::string read(const std::string& path) {
 }
 
 std::string tmp(const std::string& name) {
-  const fs::path d = fs::path(::testing::TempDir()) / "calib_files";
+  // One directory per test and process: ctest runs this file's tests in parallel.
+  const fs::path d = fs::path(::testing::TempDir()) /
+                     ("calib_files_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) +
+                      "_" + std::to_string(::getpid()));
   fs::create_directories(d);
   return (d / name).string();
 }

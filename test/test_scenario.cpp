@@ -4,6 +4,8 @@
 #include <fstream>
 #include <regex>
 
+#include <unistd.h>
+
 #include "selfview/scenario.h"
 #include "synthetic.h"
 
@@ -23,7 +25,10 @@ std::string variant(const std::string& pattern, const std::string& replacement) 
   const std::string changed = std::regex_replace(text, std::regex(pattern), replacement,
                                                  std::regex_constants::format_first_only);
   EXPECT_NE(changed, text) << "pattern did not match: " << pattern;
-  const std::string path = ::testing::TempDir() + "/scenario_variant.yaml";
+  // One file per test and process: ctest runs this file's tests in parallel.
+  const std::string path = ::testing::TempDir() + "/scenario_variant_" +
+                           ::testing::UnitTest::GetInstance()->current_test_info()->name() + "_" +
+                           std::to_string(::getpid()) + ".yaml";
   std::ofstream(path) << changed;
   return path;
 }
