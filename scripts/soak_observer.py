@@ -3,12 +3,13 @@
 
 Subscribes to /tf and to the node's ~debug_image (so the node draws and sends
 it every frame), and samples the node's resident set (VmRSS) from /proc. On
-SIGINT it writes OUT.json: the wall arrival time and stamp of every tf for
+SIGTERM it writes OUT.json: the wall arrival time and stamp of every tf for
 PARENT -> CHILD, the number of debug images, and the RSS samples.
 
     soak_observer.py NODE_PID NODE_NAME PARENT CHILD OUT.json
 """
 import json
+import signal
 import sys
 import threading
 import time
@@ -47,16 +48,16 @@ def main():
 
     rospy.Subscriber("/tf", TFMessage, on_tf, queue_size=1000, tcp_nodelay=True)
     rospy.Subscriber(node + "/debug_image", Image, on_debug, queue_size=2, buff_size=1 << 24)
+    # A background job of a script ignores SIGINT, so the end is SIGTERM.
+    stop = threading.Event()
+    signal.signal(signal.SIGTERM, lambda *_: stop.set())
     t0 = time.monotonic()
-    try:
-        while True:
-            try:
-                rss.append((time.monotonic() - t0, rss_kib(pid)))
-            except (OSError, RuntimeError):
-                break  # the node is gone: the report says so
-            time.sleep(2.0)
-    except KeyboardInterrupt:
-        pass
+    while not stop.is_set():
+        try:
+            rss.append((time.monotonic() - t0, rss_kib(pid)))
+        except (OSError, RuntimeError):
+            break  # the node is gone: the report says so
+        stop.wait(2.0)
     with lock:
         json.dump({"t0": t0, "tf_wall": [w - t0 for w in tf_wall], "tf_stamp": tf_stamp,
                    "debug_images": debug[0], "rss_kib": rss}, open(out, "w"))
