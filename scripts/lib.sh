@@ -84,9 +84,18 @@ build_core() {
   } >"$logf" 2>&1 || { tail -n 60 "$logf" >&2; log "core build failed (full log: $logf)"; return 1; }
 }
 
-# build_catkin: the package inside an ordinary catkin workspace, build/ws.
+# build_catkin [ARG...]: the package inside an ordinary catkin workspace, build/ws
+# (ARGs go to catkin_make: make targets, -D cache entries).
 build_catkin() {
-  local ws="$SELFVIEW_ROOT/build/ws"
+  build_catkin_ws "$SELFVIEW_ROOT/build/ws" -DPYTHON_EXECUTABLE=/usr/bin/python3 -DCMAKE_BUILD_TYPE=Release "$@"
+}
+
+# build_catkin_ws WS [ARG...]: the package inside the catkin workspace WS, made
+# by catkin_make with ARG... (-D cache entries such as the compiler and
+# SELFVIEW_SANITIZE, make targets), e.g. a sanitizer build in its own workspace.
+build_catkin_ws() {
+  local ws="$1"
+  shift
   mkdir -p "$ws/src"
   # The package in the workspace is a directory of links to the tree's
   # entries except build/: a link to the whole tree would loop through
@@ -100,16 +109,27 @@ build_catkin() {
     [ "$(basename "$e")" = build ] && continue
     ln -sfn "$e" "$pkg/$(basename "$e")"
   done
-  (cd "$ws" && catkin_make -DPYTHON_EXECUTABLE=/usr/bin/python3 -DCMAKE_BUILD_TYPE=Release -j"$JOBS" "$@")
+  (cd "$ws" && catkin_make -j"$JOBS" "$@")
 }
 
-# ros_loopback: ROS on loopback with a free port (ROS_MASTER_URI, ROS_IP), the
-# catkin workspace's environment, ROS logs under build/ros_home.
+# build_catkin_sanitized WS SANITIZERS [ARG...]: the package in the workspace WS
+# built with clang-14 and -DSELFVIEW_SANITIZE=SANITIZERS (cmake/hardening.cmake),
+# -O1 as the sanitizers recommend, without the benchmarks.
+build_catkin_sanitized() {
+  local ws="$1" san="$2"
+  shift 2
+  build_catkin_ws "$ws" -DPYTHON_EXECUTABLE=/usr/bin/python3 -DCMAKE_BUILD_TYPE=Release \
+    -DCMAKE_C_COMPILER=clang-14 -DCMAKE_CXX_COMPILER=clang++-14 -DCMAKE_CXX_FLAGS_RELEASE="-O1 -DNDEBUG" \
+    -DCMAKE_C_FLAGS_RELEASE="-O1 -DNDEBUG" -DSELFVIEW_SANITIZE="$san" -DSELFVIEW_BUILD_BENCHMARKS=OFF "$@"
+}
+
+# ros_loopback [WS]: ROS on loopback with a free port (ROS_MASTER_URI, ROS_IP), the
+# environment of the catkin workspace WS (build/ws), ROS logs under build/ros_home.
 free_port() {
   /usr/bin/python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])'
 }
 ros_loopback() {
-  local ws="$SELFVIEW_ROOT/build/ws"
+  local ws="${1:-$SELFVIEW_ROOT/build/ws}"
   set +u
   # shellcheck disable=SC1091
   source "$ws/devel/setup.bash"
