@@ -50,7 +50,12 @@ if(SELFVIEW_ROS)
     target_link_libraries(test_node_sim selfview_node_parts selfview_calib ${catkin_LIBRARIES} GTest::gtest)
     add_dependencies(test_node_sim selfview_node)
     add_rostest(test/rostest/node_bad_file.test)
-    add_rostest(test/rostest/nodelet_sim.test)
+    if(NOT SELFVIEW_SANITIZE)
+      # Not in the sanitizer builds: the nodelet is a library loaded into ROS's own `nodelet`
+      # manager, an uninstrumented executable without the sanitizer runtime, so it cannot load
+      # the instrumented library. The node (selfview_node) runs the same class instrumented.
+      add_rostest(test/rostest/nodelet_sim.test)
+    endif()
     add_rostest(test/rostest/topic_source.test)
     # The node's v4l2 source (sources.cpp) on the fake device; it shuts ROS down, so a process of its own.
     add_rostest_gtest(test_v4l2_source test/rostest/v4l2_source.test test/rostest/test_v4l2_source.cpp nodes/sources.cpp)
@@ -59,5 +64,7 @@ if(SELFVIEW_ROS)
     add_rostest(test/rostest/node_data_safety.test)
     add_rostest(test/rostest/node_fuzz.test)
     add_rostest(test/rostest/node_step_drift.test)
+    # The services and dynamic_reconfigure called at 50 Hz each while the camera runs (scripts/test --tsan runs it under TSan).
+    add_rostest(test/rostest/node_hammer.test)
   endif()
 endif()
