@@ -252,11 +252,13 @@ SelfViewNode::SelfViewNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   srv_reset_ = aux_pnh_.advertiseService("reset", &SelfViewNode::srv_reset, this);
   diag_timer_ = aux_pnh_.createWallTimer(ros::WallDuration(pnh_.param("diagnostic_interval_s", 0.5)),
                                          [this](const ros::WallTimerEvent&) { updater_.force_update(); });
+  // Health counts from here (as after ~reset). Set before the spinners start: from then on the
+  // services and diagnostics read it on their threads, under mutex_.
+  last_measured_wall_ = wall_now();
   aux_spinner_ = std::make_unique<ros::AsyncSpinner>(1, &aux_queue_);
   aux_spinner_->start();
   offline_spinner_ = std::make_unique<ros::AsyncSpinner>(1, &offline_queue_);
   offline_spinner_->start();
-  last_measured_wall_ = wall_now();
 
   ROS_INFO("selfview: %s -> tf %s -> %s", source_->describe().c_str(), gripper_frame_.c_str(), camera_frame_.c_str());
   source_->start([this](const SourceFrame& f) { on_frame(f); });
