@@ -66,8 +66,9 @@
   <test_depend>benchmark</test_depend>
   <test_depend>opencv-doc</test_depend>
   <test_depend>shfmt</test_depend>
-  <!-- The sanitizer build and the libFuzzer targets (scripts/test, option sanitize): clang,
-       libFuzzer and the OpenMP that the imported targets compile with (-fopenmp). -->
+  <!-- The sanitizer builds and the libFuzzer targets (scripts/test, options sanitize and tsan):
+       clang, libFuzzer, the OpenMP that the imported targets compile with (-fopenmp), and LLVM's
+       symbolizer for the function names and lines in the sanitizers' reports. -->
   <test_depend>clang</test_depend>
 
   <export>

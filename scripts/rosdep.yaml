@@ -9,7 +9,7 @@ boost: {debian: [libboost-dev, libboost1.74-dev]}
 build-essential: {debian: [build-essential, g++, make]}
 catkin: {debian: [catkin, python3-catkin-pkg, python3-empy]}
 ccache: {debian: [ccache]}
-clang: {debian: [clang-14, libclang-rt-14-dev, libomp-14-dev]}
+clang: {debian: [clang-14, libclang-rt-14-dev, libomp-14-dev, llvm-14]}
 cli11: {debian: [libcli11-dev]}
 cmake: {debian: [cmake]}
 cv_bridge: {debian: [libcv-bridge-dev]}
