@@ -64,7 +64,13 @@ if(SELFVIEW_ROS)
     add_rostest(test/rostest/node_data_safety.test)
     add_rostest(test/rostest/node_fuzz.test)
     add_rostest(test/rostest/node_step_drift.test)
-    # The services and dynamic_reconfigure called at 50 Hz each while the camera runs (scripts/test --tsan runs it under TSan).
-    add_rostest(test/rostest/node_hammer.test)
+    # The services and dynamic_reconfigure called at 50 Hz each while the camera runs (scripts/test --tsan
+    # runs it under TSan). An instrumented node renders and measures several times slower: in the
+    # sanitizer builds the tf rate floor is what it still keeps up, and the calls get longer to answer.
+    if(SELFVIEW_SANITIZE)
+      add_rostest(test/rostest/node_hammer.test ARGS min_tf_rate:=10 call_timeout_s:=20)
+    else()
+      add_rostest(test/rostest/node_hammer.test)
+    endif()
   endif()
 endif()
