@@ -2,7 +2,7 @@
 """Step drift (test/rostest/step_drift_timeline.yaml): a sudden 2 deg slip and a sudden 1.5 deg slip back
 about another axis. Within 1 s of each step the tf gripper -> camera_optical_frame is back within 0.05 mm and
 0.02 deg of the truth (the camera_optical_frame_truth tf of the same stamp) and stays there until the next
-step; outside the 0.5 s after each step the node sends >= 29 tf/s."""
+step; outside the 0.5 s after each step the node sends >= 29 tf/s (~min_tf_rate: lower in the sanitizer builds)."""
 import sys
 import threading
 import time
@@ -23,12 +23,13 @@ from demo_evaluator import angle_deg, mat  # noqa: E402
 
 END_S = 13.0  # seconds of the timeline checked
 TOL_MM, TOL_DEG = 0.05, 0.02
-BACK_WITHIN_S, TRANSIENT_S, MIN_RATE = 1.0, 0.5, 29.0
+BACK_WITHIN_S, TRANSIENT_S = 1.0, 0.5
 
 
 class StepDrift(unittest.TestCase):
     def test_step_drift(self):
         rospy.init_node("test_step_drift")
+        min_rate = float(rospy.get_param("~min_tf_rate", 29.0))  # lower in the sanitizer builds
         est, tru, lock = {}, {}, threading.Lock()
 
         def on_tf(m):
@@ -75,7 +76,7 @@ class StepDrift(unittest.TestCase):
             n = sum(1 for e in errors if lo <= e[0] < b)
             rate = n / (b - lo)
             print("[step_drift] [%.1f, %.1f) s: %.1f tf/s" % (lo, b, rate))
-            self.assertGreaterEqual(rate, MIN_RATE, "tf rate in [%.1f, %.1f) s" % (lo, b))
+            self.assertGreaterEqual(rate, min_rate, "tf rate in [%.1f, %.1f) s" % (lo, b))
 
 
 if __name__ == "__main__":
