@@ -91,6 +91,18 @@ class NodeSim : public ::testing::Test {
     ASSERT_TRUE(nh_->getParam("/selfview/sim/timeline", timeline));
     for (const auto& e : selfview::node::load_sim_timeline(timeline).events) events_.push_back(e.t_s);
   }
+  // Every thread that calls into these objects (the spinner's two, the listener's own) stops
+  // before they go, and before exit destroys the libraries' globals under them.
+  static void TearDownTestSuite() {
+    if (spinner_) spinner_->stop();
+    delete tf_sub_;
+    delete diag_sub_;
+    delete listener_;
+    delete buffer_;
+    delete spinner_;
+    delete rec_;
+    delete nh_;
+  }
   /// The time of the accuracy check after a change at t: the settle window, and
   /// the ten frames must end before the next event of the timeline.
   static double check_after(double t) {
@@ -280,5 +292,7 @@ TEST_F(NodeSim, WithinTolerance) {
 int main(int argc, char** argv) {
   testing::InitGoogleTest(&argc, argv);
   ros::init(argc, argv, "test_node_sim");
-  return RUN_ALL_TESTS();
+  const int failed = RUN_ALL_TESTS();
+  ros::shutdown();  // roscpp's threads end here, not while exit destroys what they use
+  return failed;
 }
