@@ -73,7 +73,7 @@ if(SELFVIEW_ROS)
     # runs it under TSan). An instrumented node renders and measures several times slower: in the
     # sanitizer builds the tf rate floor is what it still keeps up, and the calls get longer to answer.
     if(SELFVIEW_SANITIZE)
-      add_rostest(test/rostest/node_hammer.test ARGS min_tf_rate:=10 call_timeout_s:=20)
+      add_rostest(test/rostest/node_hammer.test ARGS min_tf_rate:=10 call_timeout_s:=20 min_tf_rate_all_four:=0)
     else()
       add_rostest(test/rostest/node_hammer.test)
     endif()

@@ -6,7 +6,8 @@ Phase 1 (QUIET_S): only ~save and set_parameters (toggling `filter`, and update_
 Neither touches the estimate, so the tf must keep its rate: >= min_tf_rate tf/s (the camera's 30 Hz
 less dropped frames), and no two consecutive tf stamps further apart than the node's stale_after_s.
 Phase 2 (ALL_S): all four. ~calibrate_offline makes the camera park for a PCC frame and ~reset returns to
-the reference, so the tf rate is not bounded there; the node must still send some tf.
+the reference, so the tf rate is not bounded there; the node must still send >= min_tf_rate_all_four tf/s
+(1; 0 in the sanitizer runs, where each PCC solve takes about as long as the next call waits).
 Phase 3 (RECOVER_S): no calls; the tf is back at >= min_tf_rate.
 Throughout: the node stays the same live process; every call answers (success, or a refusal with its
 reason) within call_timeout_s (~calibrate_offline: offline_timeout_s more), never an exception or a hang;
@@ -87,6 +88,7 @@ class Hammer(unittest.TestCase):
         node = rospy.get_param("~node")
         min_rate = float(rospy.get_param("~min_tf_rate"))
         call_timeout = float(rospy.get_param("~call_timeout_s"))
+        min_rate_all_four = float(rospy.get_param("~min_tf_rate_all_four"))
         ns = "/" + node + "/"
         tfs, lock = [], threading.Lock()  # stamps (s) of the gripper -> camera_optical_frame tf
 
@@ -208,7 +210,7 @@ class Hammer(unittest.TestCase):
                 self.assertGreater(n_ok, 0, n + " never succeeded")
         self.assertGreaterEqual(rate1, min_rate, "tf rate under ~save and set_parameters")
         self.assertLessEqual(gap1, stale_after_s, "tf gap under ~save and set_parameters")
-        self.assertGreater(n2, 0, "no tf while all four services were called")
+        self.assertGreaterEqual(rate2, min_rate_all_four, "tf rate while all four services were called")
         self.assertGreaterEqual(rate3, min_rate, "tf rate after the hammer")
 
         self.assertEqual(self.pid(node), pid, "the node is not the process it was")
