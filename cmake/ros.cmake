@@ -50,7 +50,12 @@ if(SELFVIEW_ROS)
     target_link_libraries(test_node_sim selfview_node_parts selfview_calib ${catkin_LIBRARIES} GTest::gtest)
     add_dependencies(test_node_sim selfview_node)
     add_rostest(test/rostest/node_bad_file.test)
-    add_rostest(test/rostest/nodelet_sim.test)
+    if(NOT SELFVIEW_SANITIZE)
+      # Not in the sanitizer builds: the nodelet is a library loaded into ROS's own `nodelet`
+      # manager, an uninstrumented executable without the sanitizer runtime, so it cannot load
+      # the instrumented library. The node (selfview_node) runs the same class instrumented.
+      add_rostest(test/rostest/nodelet_sim.test)
+    endif()
     add_rostest(test/rostest/topic_source.test)
     # The node's v4l2 source (sources.cpp) on the fake device; it shuts ROS down, so a process of its own.
     add_rostest_gtest(test_v4l2_source test/rostest/v4l2_source.test test/rostest/test_v4l2_source.cpp nodes/sources.cpp)
@@ -58,6 +63,19 @@ if(SELFVIEW_ROS)
     target_link_libraries(test_v4l2_source selfview_node_parts selfview_v4l2 ${catkin_LIBRARIES} GTest::gtest)
     add_rostest(test/rostest/node_data_safety.test)
     add_rostest(test/rostest/node_fuzz.test)
-    add_rostest(test/rostest/node_step_drift.test)
+    if(SELFVIEW_SANITIZE)
+      # ASan+UBSan keep about 27 of the camera's 30 frames a second (measured on two busy cores).
+      add_rostest(test/rostest/node_step_drift.test ARGS min_tf_rate:=20)
+    else()
+      add_rostest(test/rostest/node_step_drift.test)
+    endif()
+    # The services and dynamic_reconfigure called at 50 Hz each while the camera runs (scripts/test --tsan
+    # runs it under TSan). An instrumented node renders and measures several times slower: in the
+    # sanitizer builds the tf rate floor is what it still keeps up, and the calls get longer to answer.
+    if(SELFVIEW_SANITIZE)
+      add_rostest(test/rostest/node_hammer.test ARGS min_tf_rate:=10 call_timeout_s:=20 min_tf_rate_all_four:=0)
+    else()
+      add_rostest(test/rostest/node_hammer.test)
+    endif()
   endif()
 endif()
