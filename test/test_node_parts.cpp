@@ -104,6 +104,25 @@ TEST(SimSource, CachedFramesEqualFullRendersAndTruthFollowsTheTimeline) {
   EXPECT_TRUE(cached.truth(0.0).isApprox(sc.mount.cam_from_gripper(), 1e-15));
 }
 
+TEST(SimSource, HoldsOneRadianceImageHoweverManySegmentsPass) {
+  // A soak run slips the mount every 30 s for an hour: one image per segment
+  // would grow the node by 1.8 MB a slip.
+  std::string tl = "version: 1\nevents:\n";
+  for (int k = 1; k <= 6; ++k)
+    tl += "  - {name: s" + std::to_string(k) + ", t_s: " + std::to_string(k) +
+          ", type: disturb, axis_in_cam: [0, 1, 0], pivot_in_cam_m: [0, 0, -0.02], angle_rad: " +
+          (k % 2 ? "0.0035" : "-0.0035") + "}\n";
+  SimSourceOptions o;
+  o.supersamples = 2;
+  SimSource src(test::paper_scenario(), parse_sim_timeline(tl, "t.yaml"), o);
+  for (int k = 0; k <= 6; ++k) {
+    ASSERT_TRUE(src.frame(k + 0.5, 1).has_value());
+    ASSERT_TRUE(src.frame(k + 0.7, 2).has_value());  // the same segment: no new render
+    EXPECT_EQ(src.cached_images(), 1u) << "after segment " << k;
+  }
+  EXPECT_EQ(src.renders(), 7);
+}
+
 TEST(RosPoseCovariance, MatchesFinitePerturbations) {
   std::mt19937_64 rng(7);
   std::normal_distribution<double> n(0.0, 1.0);

@@ -179,6 +179,7 @@ std::optional<SimFrame> SimSource::frame(double t, std::uint64_t k) {
       sim_.renderer().render(sim_.scene(shot), &r);
       ++renders_;
       f.rendered = true;
+      cache_.clear();  // the earlier segment's image is not needed again (or is rendered anew)
       it = cache_.emplace(key, std::move(r)).first;
     }
     radiance = &it->second;

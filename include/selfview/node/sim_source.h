@@ -96,12 +96,16 @@ class SimSource {
   const SimTimeline& timeline() const { return timeline_; }
   const Scenario& scenario() const { return sim_.scenario(); }
   int renders() const { return renders_; }
+  /// Radiance images held (at most one: the current static pose's).
+  size_t cached_images() const { return cache_.size(); }
 
  private:
   sim::SelfViewSimulator sim_;
   SimTimeline timeline_;
   SimSourceOptions opt_;
-  // One cached radiance image per static pose (keyed by the timeline segment).
+  // The radiance image of the current static pose (keyed by the timeline segment). Only
+  // one is kept: each is width x height floats (1.8 MB at 768x576), and a long run passes
+  // through many segments.
   std::map<int, std::vector<float>> cache_;
   int renders_ = 0;
 };
