@@ -343,6 +343,11 @@ TEST(OnlineCalibrator, OptionsFileRoundTripAndErrors) {
   }
   write_file_atomic(unknown, "version: 1\nupdate_limit_mm: 5\nrecalibrate_limit_mm: 4\n");
   EXPECT_THROW(online::load_online_options(unknown), FileError);
+  // Keys that are not names (the first found by fuzz_online_options): a FileError.
+  for (const char* text : {"? : \n", "[a]: 1\n", "{a: 1}: 2\n"}) {
+    write_file_atomic(unknown, text);
+    EXPECT_THROW(online::load_online_options(unknown), FileError) << text;
+  }
   // The shipped defaults load.
   EXPECT_NO_THROW(online::load_online_options(std::string(SELFVIEW_SOURCE_DIR) + "/config/online.yaml"));
 }

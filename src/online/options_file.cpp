@@ -71,6 +71,9 @@ OnlineOptions load_online_options(const std::string& path) {
   if (!root.IsMap()) throw FileError(path + ": expected a map of on-line options");
   OnlineOptions o;
   for (const auto& kv : root) {
+    // A key that is not a scalar ("? : " is a null key; "[a]: 1" a list) would
+    // throw yaml-cpp's conversion error, not the documented FileError.
+    if (!kv.first.IsScalar()) throw FileError(path + ": a key that is not a name (a null, list or map)");
     const std::string key = kv.first.as<std::string>();
     if (key == "version") {
       if (kv.second.as<int>(0) != 1) throw FileError(path + ": key 'version': expected 1");
