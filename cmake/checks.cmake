@@ -46,5 +46,16 @@ if(SELFVIEW_BUILD_TESTS AND NOT SELFVIEW_ROS)
   add_test(NAME example_installed
     COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/test/example_installed.sh ${CMAKE_CURRENT_BINARY_DIR}
             $<TARGET_FILE:selfview> ${CMAKE_CURRENT_SOURCE_DIR})
-  set_tests_properties(example_installed PROPERTIES TIMEOUT 900)
+  # The example is built with this build's compiler, and in a sanitizer or
+  # fuzzing build with its instrumentation: the installed static libraries
+  # need their runtimes at link time.
+  set(example_flags "")
+  if(SELFVIEW_SANITIZE)
+    string(APPEND example_flags " -fsanitize=${SELFVIEW_SANITIZE}")
+  endif()
+  if(SELFVIEW_FUZZ)
+    string(APPEND example_flags " -fsanitize=fuzzer-no-link")
+  endif()
+  set_tests_properties(example_installed PROPERTIES TIMEOUT 900
+    ENVIRONMENT "CXX=${CMAKE_CXX_COMPILER};CXXFLAGS=${example_flags};LDFLAGS=${example_flags}")
 endif()

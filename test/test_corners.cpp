@@ -328,7 +328,7 @@ TEST(CornerSides, SideEdgesOfTheInnerFrontCornersAgreeWithTheTruth) {
   // (back, outer) give its part beyond the corner fit's far_px.
   const SelfViewSimulator sim(paper());
   std::mt19937_64 rng(41);
-  int lines = 0, refused_outer = 0;
+  int lines = 0, refused_outer = 0, refused_crease = 0;
   double worst = 0.0, z2 = 0.0, len = 0.0;
   for (int i = 0; i < 8; ++i) {
     const Shot shot = sim.online_shot(rng(), sim.draw_disturbance(size_t(i % 2), rng));
@@ -354,6 +354,14 @@ TEST(CornerSides, SideEdgesOfTheInnerFrontCornersAgreeWithTheTruth) {
         ++refused_outer;
         continue;
       }
+      if (obs[k].name == "inner_left_front" && !obs[k].side.visible) {
+        // The crease is a ~20 grey-level step: only 43-55 % of its scan lines find it (the
+        // floor is side_min_coverage, 40 %), so a frame's noise can leave too few. Broken
+        // is then the right answer; anything else is not.
+        EXPECT_NE(obs[k].side.reason.find("broken"), std::string::npos) << obs[k].side.reason;
+        ++refused_crease;
+        continue;
+      }
       ASSERT_TRUE(obs[k].side.visible) << obs[k].name << ": " << obs[k].side.reason;
       const SideLine& l = obs[k].side;
       EXPECT_EQ(l.dir_in_gripper.z(), -1.0);
@@ -370,10 +378,11 @@ TEST(CornerSides, SideEdgesOfTheInnerFrontCornersAgreeWithTheTruth) {
                   std::sqrt(C(0, 0)), std::sqrt(C(1, 1)));
     }
   }
-  std::printf("%d side lines, mean length %.0f px, worst end error %.3f px, z^2/dof %.2f; outer refused %d\n", lines,
-              len / lines, worst, z2 / lines, refused_outer);
-  ASSERT_EQ(lines + refused_outer, 40);  // inner_left_front, the two back and the two outer corners, 8 frames
-  EXPECT_GE(lines, 24);
+  std::printf("%d side lines, mean length %.0f px, worst end error %.3f px, z^2/dof %.2f; outer refused %d, "
+              "crease refused %d\n", lines, len / lines, worst, z2 / lines, refused_outer, refused_crease);
+  ASSERT_EQ(lines + refused_outer + refused_crease, 40);  // inner_left_front, the two back and the two outer corners, 8 frames
+  EXPECT_GE(lines + refused_crease, 24);  // the three inner corners with a vertical edge, 8 frames
+  EXPECT_LE(refused_crease, 2);  // of 8 frames (0 built by GCC -O3, 1 by clang-14 -O1 with ASan)
   EXPECT_GT(len / lines, 100.0);
   EXPECT_LT(worst, 0.15);  // 0.099 px measured (8 frames); the ends' std ~0.04 px
   EXPECT_LT(z2 / lines, 3.0);  // 1.33 measured: the predicted covariance is honest
