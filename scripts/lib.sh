@@ -123,22 +123,26 @@ build_catkin_sanitized() {
     -DCMAKE_C_FLAGS_RELEASE="-O1 -DNDEBUG" -DSELFVIEW_SANITIZE="$san" -DSELFVIEW_BUILD_BENCHMARKS=OFF "$@"
 }
 
-# ros_loopback [WS]: ROS on loopback with a free port (ROS_MASTER_URI, ROS_IP), the
-# environment of the catkin workspace WS (build/ws), ROS logs under build/ros_home.
 free_port() {
   /usr/bin/python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])'
 }
+# loopback_env: ROS on loopback with a free port (ROS_MASTER_URI, ROS_IP, ROS_PORT),
+# ROS logs under build/ros_home. rostest starts its own master on that port.
+loopback_env() {
+  ROS_PORT=$(free_port)
+  export ROS_MASTER_URI="http://127.0.0.1:${ROS_PORT}" ROS_IP=127.0.0.1 ROS_PORT
+  unset ROS_HOSTNAME
+  export ROS_HOME="$SELFVIEW_ROOT/build/ros_home"
+  mkdir -p "$ROS_HOME"
+}
+# ros_loopback [WS]: loopback_env and the environment of the catkin workspace WS (build/ws).
 ros_loopback() {
   local ws="${1:-$SELFVIEW_ROOT/build/ws}"
   set +u
   # shellcheck disable=SC1091
   source "$ws/devel/setup.bash"
   set -u
-  ROS_PORT=$(free_port)
-  export ROS_MASTER_URI="http://127.0.0.1:${ROS_PORT}" ROS_IP=127.0.0.1 ROS_PORT
-  unset ROS_HOSTNAME
-  export ROS_HOME="$SELFVIEW_ROOT/build/ros_home"
-  mkdir -p "$ROS_HOME"
+  loopback_env
 }
 
 # build_sanitized [TARGET...]: the ROS-free core and the libFuzzer targets with
