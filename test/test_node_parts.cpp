@@ -114,11 +114,12 @@ TEST(SimSource, HoldsOneRadianceImageHoweverManySegmentsPass) {
           (k % 2 ? "0.0035" : "-0.0035") + "}\n";
   SimSourceOptions o;
   o.supersamples = 2;
-  SimSource src(test::paper_scenario(), parse_sim_timeline(tl, "t.yaml"), o);
+  const Scenario sc = test::paper_scenario();
+  SimSource src(sc, parse_sim_timeline(tl, "t.yaml"), o);
   for (int k = 0; k <= 6; ++k) {
     ASSERT_TRUE(src.frame(k + 0.5, 1).has_value());
     ASSERT_TRUE(src.frame(k + 0.7, 2).has_value());  // the same segment: no new render
-    EXPECT_EQ(src.cached_images(), 1u) << "after segment " << k;
+    EXPECT_EQ(src.cached_values(), size_t(sc.camera.width) * size_t(sc.camera.height)) << "after segment " << k;
   }
   EXPECT_EQ(src.renders(), 7);
 }

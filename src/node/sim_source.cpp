@@ -171,18 +171,15 @@ std::optional<SimFrame> SimSource::frame(double t, std::uint64_t k) {
   const std::vector<float>* radiance = nullptr;
   std::vector<float> fresh;
   if (opt_.cache && !timeline_.ramping(t)) {
-    int key = 0;
-    for (const auto& e : timeline_.events) key += (e.type == SimEventType::kDisturb && t >= e.t_s) ? 1 : 0;
-    auto it = cache_.find(key);
-    if (it == cache_.end()) {
-      std::vector<float> r;
-      sim_.renderer().render(sim_.scene(shot), &r);
+    int segment = 0;
+    for (const auto& e : timeline_.events) segment += (e.type == SimEventType::kDisturb && t >= e.t_s) ? 1 : 0;
+    if (segment != cache_segment_) {
+      sim_.renderer().render(sim_.scene(shot), &cache_);
+      cache_segment_ = segment;
       ++renders_;
       f.rendered = true;
-      cache_.clear();  // the earlier segment's image is not needed again (or is rendered anew)
-      it = cache_.emplace(key, std::move(r)).first;
     }
-    radiance = &it->second;
+    radiance = &cache_;
   } else {
     sim_.renderer().render(sim_.scene(shot), &fresh);
     ++renders_;

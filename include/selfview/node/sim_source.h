@@ -16,7 +16,6 @@
 #pragma once
 
 #include <cstdint>
-#include <map>
 #include <optional>
 #include <string>
 #include <vector>
@@ -96,17 +95,18 @@ class SimSource {
   const SimTimeline& timeline() const { return timeline_; }
   const Scenario& scenario() const { return sim_.scenario(); }
   int renders() const { return renders_; }
-  /// Radiance images held (at most one: the current static pose's).
-  size_t cached_images() const { return cache_.size(); }
+  /// Radiance values held: one image's (width x height) once a frame was cached, else 0.
+  size_t cached_values() const { return cache_.size(); }
 
  private:
   sim::SelfViewSimulator sim_;
   SimTimeline timeline_;
   SimSourceOptions opt_;
-  // The radiance image of the current static pose (keyed by the timeline segment). Only
+  // The radiance image of the current static pose and its timeline segment. Only that
   // one is kept: each is width x height floats (1.8 MB at 768x576), and a long run passes
   // through many segments.
-  std::map<int, std::vector<float>> cache_;
+  int cache_segment_ = -1;
+  std::vector<float> cache_;
   int renders_ = 0;
 };
 
