@@ -13,6 +13,10 @@ project(selfview VERSION 0.1.0 LANGUAGES CXX)
 option(SELFVIEW_WITH_ROS "Build as a catkin package when catkin is found" ON)
 option(SELFVIEW_BUILD_TESTS "Build the gtest suites" ON)
 option(SELFVIEW_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
+# With catkin, the ROS-free layers' gtests are built too unless this is off:
+# scripts/test turns it off, since it has run them in the plain build of the
+# same tree, and builds only the ROS tests in the catkin workspace.
+option(SELFVIEW_CATKIN_CORE_TESTS "With catkin, also build the ROS-free layers' gtests" ON)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
@@ -33,6 +37,10 @@ if(SELFVIEW_WITH_ROS)
   if(catkin_FOUND)
     set(SELFVIEW_ROS TRUE)
   endif()
+endif()
+set(SELFVIEW_BUILD_CORE_TESTS ${SELFVIEW_BUILD_TESTS})
+if(SELFVIEW_ROS AND NOT SELFVIEW_CATKIN_CORE_TESTS)
+  set(SELFVIEW_BUILD_CORE_TESTS OFF)
 endif()
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)

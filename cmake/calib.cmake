@@ -11,7 +11,7 @@ target_include_directories(selfview_calib SYSTEM PRIVATE ${VISP_INCLUDE_DIRS})
 list(APPEND SELFVIEW_PRODUCT_LIBRARIES selfview_calib)
 list(APPEND SELFVIEW_PRODUCT_HEADER_DIRS calib)
 
-if(SELFVIEW_BUILD_TESTS)
+if(SELFVIEW_BUILD_CORE_TESTS)
   selfview_add_gtest(test_calib_files test/test_calib_files.cpp)
   target_link_libraries(test_calib_files selfview_calib)
   add_dependencies(test_calib_files selfview)

@@ -25,7 +25,7 @@ endif()
 target_include_directories(selfview SYSTEM PRIVATE ${SELFVIEW_CAIRO_INCLUDE_DIR})
 target_link_libraries(selfview PRIVATE ${SELFVIEW_CAIRO_LIBRARY})
 
-if(SELFVIEW_BUILD_TESTS)
+if(SELFVIEW_BUILD_CORE_TESTS)
   # The printed plate through poppler's rasteriser and the plate detector.
   selfview_add_gtest(test_make_plate test/test_make_plate.cpp)
   target_link_libraries(test_make_plate nlohmann_json::nlohmann_json)

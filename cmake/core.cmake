@@ -8,7 +8,7 @@ set(SELFVIEW_PRODUCT_LIBRARIES selfview_core)
 # Installed headers: the top-level include/selfview/*.h.
 set(SELFVIEW_PRODUCT_HEADER_DIRS "")
 
-if(SELFVIEW_BUILD_TESTS)
+if(SELFVIEW_BUILD_CORE_TESTS)
   selfview_add_gtest(test_camera test/test_camera.cpp)
   selfview_add_gtest(test_lie test/test_lie.cpp)
   selfview_add_gtest(test_pcc test/test_pcc.cpp)

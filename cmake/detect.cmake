@@ -14,7 +14,7 @@ target_include_directories(selfview_detect SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
 list(APPEND SELFVIEW_PRODUCT_LIBRARIES selfview_detect)
 list(APPEND SELFVIEW_PRODUCT_HEADER_DIRS detect)
 
-if(SELFVIEW_BUILD_TESTS)
+if(SELFVIEW_BUILD_CORE_TESTS)
   selfview_add_gtest(test_plate_detect test/test_plate_detect.cpp)
   target_link_libraries(test_plate_detect selfview_detect selfview_sim)
   selfview_add_gtest(test_corners test/test_corners.cpp)

@@ -12,7 +12,7 @@ target_include_directories(selfview_online SYSTEM PRIVATE ${VISP_INCLUDE_DIRS})
 list(APPEND SELFVIEW_PRODUCT_LIBRARIES selfview_online)
 list(APPEND SELFVIEW_PRODUCT_HEADER_DIRS online)
 
-if(SELFVIEW_BUILD_TESTS)
+if(SELFVIEW_BUILD_CORE_TESTS)
   selfview_add_gtest(test_online_pose test/test_online_pose.cpp)
   target_link_libraries(test_online_pose selfview_online)
   selfview_add_gtest(test_online_calibrator test/test_online_calibrator.cpp)

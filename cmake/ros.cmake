@@ -5,7 +5,7 @@
 selfview_add_library(selfview_node_parts src/node/sim_source.cpp src/node/debug_draw.cpp src/node/policy.cpp
   src/node/camera_info.cpp)
 target_link_libraries(selfview_node_parts PUBLIC selfview_detect selfview_online selfview_sim PRIVATE yaml-cpp)
-if(SELFVIEW_BUILD_TESTS)
+if(SELFVIEW_BUILD_CORE_TESTS)
   selfview_add_gtest(test_node_parts test/test_node_parts.cpp)
   target_link_libraries(test_node_parts selfview_node_parts)
   selfview_add_gtest(test_io test/test_io.cpp)

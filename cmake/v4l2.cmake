@@ -13,7 +13,7 @@ list(APPEND SELFVIEW_PRODUCT_LIBRARIES selfview_v4l2)
 list(APPEND SELFVIEW_PRODUCT_HEADER_DIRS v4l2)
 
 option(SELFVIEW_V4L2_HARDWARE_TEST "Build test_v4l2_hardware against a real camera (SELFVIEW_V4L2_DEVICE)" OFF)
-if(SELFVIEW_BUILD_TESTS)
+if(SELFVIEW_BUILD_CORE_TESTS)
   selfview_add_gtest(test_v4l2_grabber test/test_v4l2_grabber.cpp)
   target_link_libraries(test_v4l2_grabber selfview_v4l2)
   selfview_add_gtest(test_v4l2_faults test/test_v4l2_faults.cpp)
