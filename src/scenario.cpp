@@ -211,6 +211,14 @@ Scenario load_scenario(const std::string& path) {
     s.fingers.thickness_m = f["thickness_m"].positive();
     s.fingers.depth_m = f["depth_m"].positive();
     s.fingers.length_m = f["length_m"].positive();
+    if (f.has("edge_radius_m")) {
+      s.fingers.edge_radius_m = f["edge_radius_m"].non_negative();
+      const double most = std::min(0.002, 0.5 * std::min(s.fingers.thickness_m, s.fingers.depth_m));
+      if (!(s.fingers.edge_radius_m <= 0.002 && s.fingers.edge_radius_m < 0.5 * std::min(s.fingers.thickness_m,
+                                                                                           s.fingers.depth_m)))
+        f["edge_radius_m"].fail("must be in [0, " + std::to_string(most) +
+                                ") m (0.002 at most, and under half the thickness and depth)");
+    }
   }
   if (top.has("scene")) {
     const Node c = top["scene"];
@@ -223,6 +231,16 @@ Scenario load_scenario(const std::string& path) {
     albedo("plate_albedo", &d.plate_albedo);
     albedo("disc_albedo", &d.disc_albedo);
     albedo("finger_albedo", &d.finger_albedo);
+    if (c.has("finger_specular")) {
+      d.finger_specular = c["finger_specular"].number();
+      if (!(d.finger_specular >= 0.0 && d.finger_specular <= 1.0))
+        c["finger_specular"].fail("must be in [0, 1] (a radiance), got " + std::to_string(d.finger_specular));
+    }
+    if (c.has("finger_shininess")) {
+      d.finger_shininess = c["finger_shininess"].number();
+      if (!(d.finger_shininess >= 1.0 && d.finger_shininess <= 10000.0))
+        c["finger_shininess"].fail("must be in [1, 10000], got " + std::to_string(d.finger_shininess));
+    }
     albedo("table_albedo", &d.table_albedo);
     albedo("object_albedo", &d.object_albedo);
     albedo("ambient", &d.ambient);

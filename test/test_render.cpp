@@ -3,6 +3,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -224,6 +225,120 @@ TEST(Render, ThePsfActsBeforePixelIntegrationSoAnEdgesProfileIsTheSameAtEverySub
               worst, worst_after);
   EXPECT_LT(worst, 0.001);      // measured < 1e-4
   EXPECT_GT(worst_after, 0.02);  // measured 0.04
+}
+
+// A box with rounded edges: rays through the fillet hit the cylinder of the edge (here along y,
+// its axis at x = 9 mm, z = 201 mm, radius 1 mm) where the closed form puts it; rays through the
+// corner that the rounding cuts away miss it; rays onto the face's flat part hit the face.
+TEST(Render, RoundedBoxEdgesAreWhereTheFilletsCylinderIs) {
+  const CameraModel cam = CameraModel::paper(64, 48, 400.0, 0.0);
+  const Renderer r(cam);
+  Scene sc;
+  Box b;
+  b.lo = Eigen::Vector3d(-0.010, -0.010, 0.200);
+  b.hi = Eigen::Vector3d(0.010, 0.010, 0.220);
+  b.edge_radius_m = 0.001;
+  sc.boxes.push_back(b);
+  const Eigen::Vector2d axis(0.009, 0.201);
+  int fillet = 0, missed = 0;
+  for (double x = 0.0080; x <= 0.01001; x += 0.00025) {
+    const Eigen::Vector3d d(x, 0.0, 0.2);  // through the sharp front face's point (x, 0, 200 mm)
+    const double got = r.cast(sc, {d})[0];
+    // The ray s (x, 0.2) / |.| against the circle |(u, w) - axis| = r in the x-z plane.
+    const Eigen::Vector2d u = Eigen::Vector2d(x, 0.2).normalized();
+    const double bq = u.dot(axis), cq = axis.squaredNorm() - 1e-6, disc = bq * bq - cq;
+    double want = std::numeric_limits<double>::infinity();
+    if (x <= 0.009 + 1e-12) {
+      want = d.norm();  // the flat part of the face
+    } else if (disc >= 0.0) {
+      want = bq - std::sqrt(disc);  // the fillet; the nearer root is the one in the rounded quadrant
+      ++fillet;
+    } else {
+      ++missed;
+    }
+    if (std::isinf(want)) {
+      EXPECT_TRUE(std::isinf(got)) << "x " << x << ": hit at " << got << " m, where the rounding cut the corner away";
+    } else {
+      EXPECT_NEAR(got, want, 2e-7) << "x " << x;
+    }
+  }
+  EXPECT_GE(fillet, 2);
+  EXPECT_GE(missed, 1);
+  // Zero radius is the sharp box: its corner is hit.
+  sc.boxes[0].edge_radius_m = 0.0;
+  EXPECT_NEAR(r.cast(sc, {Eigen::Vector3d(0.00999, 0.0, 0.2)})[0], Eigen::Vector3d(0.00999, 0.0, 0.2).norm(), 1e-7);
+  sc.boxes[0].edge_radius_m = 0.010;  // half the smallest extent: refused
+  EXPECT_THROW(r.cast(sc, {Eigen::Vector3d(0, 0, 1)}), std::invalid_argument);
+}
+
+// The highlight on a flat face is the Blinn-Phong term of each pixel's own view direction, and the
+// fillet's shading follows its normal from the face's value to the side's.
+TEST(Render, SpecularHighlightAndFilletShadingFollowTheNormal) {
+  const CameraModel cam = CameraModel::paper(64, 48, 60.0, 0.0);
+  RenderOptions ro;
+  const Renderer r(cam, ro);
+  Scene sc;
+  sc.lighting.to_light_in_cam = Eigen::Vector3d(0.3, -0.2, -1.0);
+  sc.lighting.ambient = 0.3;
+  Box b;
+  b.lo = Eigen::Vector3d(-1.0, -1.0, 0.5);
+  b.hi = Eigen::Vector3d(1.0, 1.0, 0.6);
+  for (float& a : b.albedo) a = 0.5f;
+  b.specular = 0.4;
+  b.shininess = 8.0;
+  sc.boxes.push_back(b);
+  std::vector<float> img;
+  r.render(sc, &img);
+  const Eigen::Vector3d l = sc.lighting.to_light_in_cam.normalized(), n(0, 0, -1);
+  const double diffuse = 0.5 * (0.3 + 0.7 * std::max(0.0, n.dot(l)));
+  double worst = 0.0, lo = 1.0, hi = 0.0;
+  for (int v = 4; v < 44; v += 5)
+    for (int u = 4; u < 60; u += 5) {
+      const Eigen::Vector3d view = -back_project_ray(cam, Eigen::Vector2d(u, v)).normalized();
+      const double spec = 0.4 * std::pow(std::max(0.0, n.dot((l + view).normalized())), 8.0);
+      const double got = img[size_t(v) * 64 + u];
+      worst = std::max(worst, std::abs(got - std::min(1.0, diffuse + spec)));
+      lo = std::min(lo, got);
+      hi = std::max(hi, got);
+    }
+  EXPECT_LT(worst, 2e-4);
+  EXPECT_GT(hi - lo, 0.05) << "no highlight across the face";
+
+  // A fillet of 20 mm between the front face (-z) and the +x side, about 4 px wide in the image: each
+  // pixel whose ray lands on it has the Lambertian radiance of the cylinder's normal there (the
+  // sharp box would give the front's or the side's).
+  Scene s2;
+  s2.lighting = sc.lighting;
+  Box e;
+  e.lo = Eigen::Vector3d(-0.05, -0.05, 0.30);
+  e.hi = Eigen::Vector3d(0.01, 0.05, 0.36);
+  e.edge_radius_m = 0.02;
+  for (float& a : e.albedo) a = 0.6f;
+  s2.boxes.push_back(e);
+  std::vector<float> rounded;
+  r.render(s2, &rounded);
+  const Eigen::Vector3d axis(0.01 - 0.02, 0.0, 0.30 + 0.02);  // the fillet's axis (along y) at y = 0
+  int on_fillet = 0;
+  double worst_fillet = 0.0;
+  for (int u = 0; u < 64; ++u) {
+    const Eigen::Vector3d d = back_project_ray(cam, Eigen::Vector2d(u, 23.5));
+    const double t = r.cast(s2, {d})[0];
+    if (!std::isfinite(t)) continue;
+    const Eigen::Vector3d p = t * d.normalized();
+    if (!(p.x() > axis.x() + 1e-4 && p.z() < axis.z() - 1e-4)) continue;
+    // Not a pixel on the silhouette, which the background shares.
+    if (!std::isfinite(r.cast(s2, {back_project_ray(cam, Eigen::Vector2d(u + 1, 23.5))})[0])) continue;
+    ++on_fillet;
+    const Eigen::Vector3d nn = Eigen::Vector3d(p.x() - axis.x(), 0.0, p.z() - axis.z()).normalized();
+    const double want = 0.6 * (0.3 + 0.7 * std::max(0.0, nn.dot(l)));
+    // Rows 23 and 24 straddle y = 0 symmetrically; their mean is the value at 23.5.
+    const double got = 0.5 * (rounded[size_t(23) * 64 + u] + rounded[size_t(24) * 64 + u]);
+    worst_fillet = std::max(worst_fillet, std::abs(got - want));
+  }
+  std::printf("fillet: %d pixels of a 20 mm fillet, worst %.4f from the normal's Lambertian\n", on_fillet,
+              worst_fillet);
+  EXPECT_GE(on_fillet, 3);
+  EXPECT_LT(worst_fillet, 0.01);
 }
 
 TEST(Render, MoreSupersamplesResolveEdgesFiner) {

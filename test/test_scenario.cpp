@@ -176,8 +176,25 @@ TEST(Scenario, HarshImagingKeysAreReadAndCheckedNamingTheKey) {
   for (const auto& [text, key] : std::vector<std::pair<std::string, std::string>>{
            {"  object_albedo: 0.25\n  ink_bleed: 0.2\n", "'scene.ink_bleed'"},
            {"  object_albedo: 0.25\n  plate_marks: words\n", "'scene.plate_marks'"},
-           {"  object_albedo: 0.25\n  plate_bend_m: 0.01\n", "'scene.plate_bend_m'"}}) {
+           {"  object_albedo: 0.25\n  plate_bend_m: 0.01\n", "'scene.plate_bend_m'"},
+           {"  object_albedo: 0.25\n  finger_specular: 1.5\n", "'scene.finger_specular'"},
+           {"  object_albedo: 0.25\n  finger_shininess: 0.5\n", "'scene.finger_shininess'"}}) {
     const std::string e = error_of(variant("  object_albedo: 0.25\n", text));
     EXPECT_NE(e.find(key), std::string::npos) << text << " -> " << e;
+  }
+}
+
+// The fingers as machined parts: rounded edges (fingers) and a highlight (scene), read and checked.
+TEST(Scenario, FingerEdgeRadiusAndHighlightAreReadAndChecked) {
+  const Scenario s = load_scenario(variant("  length_m: 0.120\n", "  length_m: 0.120\n  edge_radius_m: 0.0004\n"));
+  EXPECT_DOUBLE_EQ(s.fingers.edge_radius_m, 0.0004);
+  const Scenario h = load_scenario(
+      variant("  object_albedo: 0.25\n", "  object_albedo: 0.25\n  finger_specular: 0.3\n  finger_shininess: 25\n"));
+  EXPECT_DOUBLE_EQ(h.scene.finger_specular, 0.3);
+  EXPECT_DOUBLE_EQ(h.scene.finger_shininess, 25.0);
+  for (const char* r : {"0.003", "-0.0001"}) {
+    const std::string e =
+        error_of(variant("  length_m: 0.120\n", std::string("  length_m: 0.120\n  edge_radius_m: ") + r + "\n"));
+    EXPECT_NE(e.find("'fingers.edge_radius_m'"), std::string::npos) << r << " -> " << e;
   }
 }

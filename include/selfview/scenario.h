@@ -83,6 +83,9 @@ struct Fingers {
   double thickness_m = 0.010;
   double depth_m = 0.016;
   double length_m = 0.120;
+  /// Every edge rounded to this radius (renderer only; the gripper points stay the sharp box's
+  /// corners, where the edge lines meet), in [0, 0.002] and under half the thickness and depth.
+  double edge_radius_m = 0.0;
 };
 
 /// What the synthetic camera sees besides the gripper (renderer only).
@@ -91,6 +94,8 @@ struct SceneSettings {
   double disc_albedo = 0.06;
   double plate_margin_m = 0.008;       ///< board beyond the outer discs' centres
   double finger_albedo = 0.70;
+  double finger_specular = 0.0;        ///< peak radiance of the fingers' Blinn-Phong highlight, [0, 1]
+  double finger_shininess = 40.0;      ///< its exponent, [1, 10000]: larger, a smaller, sharper highlight
   double table_albedo = 0.75;
   double plate_table_gap_m = 0.030;    ///< the foam block under the plate (PCC image)
   double table_distance_m = 0.080;     ///< table beyond the fingertips (on-line frames)

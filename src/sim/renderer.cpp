@@ -112,6 +112,11 @@ struct Prepared {
     Eigen::Vector3f ob;  // camera centre in the box frame
     Eigen::Vector3f lo, hi;
     float radiance[6];
+    // Rounded edges and the highlight (Box::edge_radius_m, specular): the box-frame light direction,
+    // the per-face albedo and the ambient share for shading a fillet by its normal.
+    float r = 0, spec = 0, shin = 0, amb = 0;
+    Eigen::Vector3f l_box = Eigen::Vector3f::Zero();
+    float albedo[6];
   };
   std::vector<P> planes;
   std::vector<B> boxes;
@@ -175,7 +180,19 @@ Prepared prepare(const Scene& scene, const CameraModel& cam) {
       Eigen::Vector3d n = Eigen::Vector3d::Zero();
       n(f / 2) = (f % 2) ? 1.0 : -1.0;
       q.radiance[f] = b.albedo[f] * shade(R * n);
+      q.albedo[f] = b.albedo[f];
     }
+    const double half = 0.5 * (b.hi - b.lo).minCoeff();
+    if (!(b.edge_radius_m >= 0.0 && b.edge_radius_m < half))
+      throw std::invalid_argument("renderer: a box's edge radius must be in [0, half its smallest extent), got " +
+                                  std::to_string(b.edge_radius_m));
+    if (!(b.specular >= 0.0 && std::isfinite(b.specular)) || !(b.shininess >= 1.0 && std::isfinite(b.shininess)))
+      throw std::invalid_argument("renderer: a box's specular must be >= 0 and its shininess >= 1");
+    q.r = float(b.edge_radius_m);
+    q.spec = float(b.specular);
+    q.shin = float(b.shininess);
+    q.amb = float(amb);
+    q.l_box = (R.transpose() * l).cast<float>();
     pr.boxes.push_back(q);
   }
   pr.background = scene.background;
@@ -275,11 +292,74 @@ inline void hit_box(const Prepared& pr, int i, const Eigen::Vector3f& d, Hit* be
   }
   if (face < 0 || !(tn < best->t)) return;  // camera inside the box, or farther than the best
   const int prim = int(pr.planes.size()) + i;
-  best->t = tn;
+  if (b.r == 0.0f && b.spec == 0.0f) {
+    best->t = tn;
+    best->prim = prim;
+    best->id = ((prim + 1) << 16) + 1 + face;
+    best->radiance = b.radiance[face];
+    best->near_edge = false;
+    return;
+  }
+  // Rounded edges: the surface at distance r from the inner box [lo + r, hi - r], found by sphere
+  // tracing its signed distance from the sharp box's entry (the rounded solid lies inside the sharp
+  // box, so the hit is between its entry and exit), in double: the fillets are a fraction of a
+  // millimetre at a few decimetres.
+  const Eigen::Vector3d o = b.ob.cast<double>(), dd = db.cast<double>();
+  const Eigen::Vector3d c = 0.5 * (b.lo + b.hi).cast<double>();
+  const Eigen::Vector3d e = (0.5 * (b.hi - b.lo)).cast<double>() - Eigen::Vector3d::Constant(b.r);
+  const double dn = dd.norm(), r = b.r;
+  // q: how far outside the inner box along each axis; the surface is |max(q, 0)| + min(max q, 0) = r.
+  const auto outside = [&](double t) { return Eigen::Vector3d((o + t * dd - c).cwiseAbs() - e); };
+  const auto sdf = [&](const Eigen::Vector3d& q) { return q.cwiseMax(0.0).norm() + std::min(q.maxCoeff(), 0.0) - r; };
+  double t = tn;
+  Eigen::Vector3d q = outside(t);
+  int nout = (q.array() > 0.0).count();
+  if (nout >= 2) {  // not on a face's flat part: onto the fillet, or past it
+    bool hit = false;
+    for (int it = 0; it < 100 && t <= double(tf); ++it) {
+      const double dist = sdf(q);
+      if (dist < 1e-10) {
+        hit = true;
+        break;
+      }
+      t += dist / dn;
+      q = outside(t);
+    }
+    if (!hit && !(t <= double(tf) && sdf(q) < 1e-8)) return;  // the ray passes the rounded edge
+    if (!(float(t) < best->t)) return;
+    nout = (q.array() > 0.0).count();
+  }
+  // The normal, in the box frame: along max(q, 0) with the signs of the point's side (one axis on a
+  // face's flat part, two or three on a fillet); the face for the region id is its largest component.
+  Eigen::Vector3f n = Eigen::Vector3f::Zero();
+  if (b.r > 0.0f) {
+    const Eigen::Vector3d rel = o + t * dd - c;
+    for (int k = 0; k < 3; ++k) n(k) = float(std::max(q(k), 0.0) * (rel(k) < 0.0 ? -1.0 : 1.0));
+    n.normalize();
+    int k = 0;
+    n.cwiseAbs().maxCoeff(&k);
+    face = 2 * k + (n(k) > 0.0f ? 1 : 0);
+  } else {
+    n(face / 2) = (face % 2) ? 1.0f : -1.0f;
+  }
+  float rad = b.r > 0.0f ? b.albedo[face] * (b.amb + (1.0f - b.amb) * std::max(0.0f, n.dot(b.l_box)))
+                         : b.radiance[face];
+  if (b.spec > 0.0f) {
+    const Eigen::Vector3f h = (b.l_box - db.normalized()).normalized();
+    rad += b.spec * std::pow(std::max(0.0f, n.dot(h)), b.shin);
+  }
+  best->t = float(t);
   best->prim = prim;
   best->id = ((prim + 1) << 16) + 1 + face;
-  best->radiance = b.radiance[face];
+  best->radiance = std::min(rad, 1.0f);
   best->near_edge = false;
+  if (b.r > 0.0f) {
+    // A pixel on a fillet, or whose footprint (as the plates') reaches one, is supersampled: its
+    // shading varies within it.
+    Eigen::Vector3d others = q;
+    others(face / 2) = -std::numeric_limits<double>::infinity();
+    best->near_edge = nout >= 2 || others.maxCoeff() > -0.85 * t * double(pr.inv_f) * dn;
+  }
 }
 
 inline Hit trace(const Prepared& pr, const Eigen::Vector3f& d, std::uint64_t mask) {

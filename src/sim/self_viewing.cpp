@@ -172,6 +172,9 @@ Scene SelfViewSimulator::scene(const Shot& shot) const {
       finger.lo = Eigen::Vector3d(side > 0 ? a : -b, -h, -f.length_m);
       finger.hi = Eigen::Vector3d(side > 0 ? b : -a, h, 0.0);
       for (float& al : finger.albedo) al = float(cfg.finger_albedo);
+      finger.edge_radius_m = f.edge_radius_m;
+      finger.specular = cfg.finger_specular;
+      finger.shininess = cfg.finger_shininess;
       sc.boxes.push_back(finger);
     }
     if (shot.kind == ShotKind::kOnline && cfg.object) {

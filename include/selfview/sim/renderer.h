@@ -99,10 +99,19 @@ struct Plane {
 };
 
 /// An axis-aligned box [lo, hi] of a frame; faces ordered -x, +x, -y, +y, -z, +z.
+/// With `edge_radius_m` > 0 its twelve edges are rounded: the solid is the box
+/// shrunk by the radius on every side, grown by a ball of that radius (a
+/// machined part's fillets), shaded with the surface's own normal. With
+/// `specular` > 0 a Blinn-Phong highlight, specular * max(0, n.h)^shininess
+/// (h halfway between the light and the camera), adds to the Lambertian
+/// radiance (a dielectric's highlight: the light's colour, not the albedo's).
 struct Box {
   Eigen::Isometry3d cam_from_box = Eigen::Isometry3d::Identity();
   Eigen::Vector3d lo = Eigen::Vector3d::Zero(), hi = Eigen::Vector3d::Zero();
   float albedo[6] = {0.5f, 0.5f, 0.5f, 0.5f, 0.5f, 0.5f};
+  double edge_radius_m = 0.0;  ///< in [0, half the smallest extent)
+  double specular = 0.0;       ///< highlight radiance at its peak, >= 0
+  double shininess = 40.0;     ///< Blinn-Phong exponent, >= 1
 };
 
 struct Lighting {
