@@ -109,6 +109,34 @@ TEST(Corners, PccFramesAccuracyRegressionGuard) {
   EXPECT_LT(exact.worst, 0.5);    // the 0.5 px limit
 }
 
+// A defocused camera: the scan distances follow the blur measured on each edge (the fits' width), so
+// the corners are found at PSF 1.5 and 2 px as at the nominal 0.7, with nothing invented. Before
+// they did (fixed distances for the nominal blur), PSF 2 px found none.
+TEST(Corners, ADefocusedCameraKeepsItsCorners) {
+  for (double psf : {1.5, 2.0}) {
+    Scenario s = paper();
+    s.imaging.psf_sigma_px = psf;
+    const SelfViewSimulator sim(s);
+    std::mt19937_64 rng(31);
+    Errors e;
+    int visible = 0;
+    for (int i = 0; i < 10; ++i) {
+      const Shot shot = sim.online_shot(rng(), sim.draw_disturbance(size_t(i % 2), rng));
+      const Frame f = sim.render(shot);
+      const auto obs = extract_corners(f.image, s.camera, corner_models(s, shot.cam_from_gripper), shot.cam_from_gripper);
+      for (size_t k = 0; k < obs.size(); ++k) {
+        e.add(obs[k], f.truth.corners[k]);
+        visible += f.truth.corners[k].visible;
+      }
+    }
+    std::printf("PSF %.1f px: %d of %d corners, rms %.3f px, worst %.3f px, %d invented\n", psf, e.n, visible, e.rms(),
+                e.worst, e.false_visible);
+    EXPECT_EQ(e.false_visible, 0);
+    EXPECT_GE(e.n, 0.7 * visible) << "PSF " << psf;
+    EXPECT_LT(e.worst, 0.5) << "PSF " << psf;
+  }
+}
+
 TEST(Corners, PredictedUncertaintyFollowsTheEvidence) {
   // CornerQuality::std_px comes from the two edge fits' scatter. It must
   // grow when the evidence gets worse (the same frames with 2.5x the read

@@ -108,12 +108,15 @@ Attempt attempt(const cv::Mat& img, const CameraModel& cam, const Eigen::Vector2
     };
     int scanned = 0;
     // Every other scan line is enough for the RANSAC hypothesis.
-    const std::vector<Peak> coarse =
-        scan_edge(img, cam, centre, d, ScanPattern{near, std::min(far, near + kCoarseSpanPx), 2.0 * step}, o, 1.0,
-                  wide, &scanned);
-    const ScanPattern fine{near, far, step, o.middle_step_factor};
+    const ScanPattern coarse_pattern{near, std::min(far, near + kCoarseSpanPx), 2.0 * step};
+    const std::vector<Peak> coarse = scan_edge(img, cam, centre, d, coarse_pattern, o, 1.0, wide, &scanned);
     std::vector<EdgePoint> pts = straight_edge(coarse, d, 0.6, 10.0 * M_PI / 180.0);
-    const double flank_inner = clean_flank_inner(coarse);
+    const EdgeBlur blur = edge_blur(img, cam, centre, d, coarse_pattern, o, wide, coarse);
+    const double flank_inner = blur.flank_inner;
+    // near_px clears the other edge's step at the nominal blur; a blurrier edge needs the scan lines
+    // that many times farther out.
+    near = std::max(near, o.near_px * blur.blur_scale);
+    const ScanPattern fine{near, far, step, o.middle_step_factor};
     // Second pass: the strongest peak within +-1.5 px of the RANSAC line on
     // each scan line, for the robust least-squares fit below.
     if (const auto first = fit_line(pts, 2, false)) {
@@ -130,7 +133,7 @@ Attempt attempt(const cv::Mat& img, const CameraModel& cam, const Eigen::Vector2
       };
       scanned = 0;
       const std::vector<Peak> close =
-          o.step_fit ? scan_runs(img, cam, centre, d, fine, o, narrow, &scanned, flank_inner)
+          o.step_fit ? scan_runs(img, cam, centre, d, fine, o, narrow, &scanned, flank_inner, blur.blur_scale)
                : scan_edge(img, cam, centre, d, fine, o, 0.5, narrow, &scanned, flank_inner);
       pts = strongest_per_line(close);
     }

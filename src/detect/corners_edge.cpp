@@ -46,9 +46,11 @@ class NormalTable {
 /// pixels themselves, not interpolated samples, and the blur width with
 /// them, leaves the location free of the pixel-phase bias of a windowed
 /// centroid (which does not average out along an edge aligned with the
-/// pixel grid). False when the fit leaves [c0 - 1, c0 + 1] or the width is
-/// implausible.
-bool fit_step(const float* prof, int k0, int k1, double c0, double w0, double* c_out, double* w_out) {
+/// pixel grid). False when the fit leaves [c0 - max_shift, c0 + max_shift]
+/// (1 px at the nominal blur, wider with it: the gradient peak that gives c0
+/// is flatter) or the width is implausible.
+bool fit_step(const float* prof, int k0, int k1, double c0, double w0, double max_shift, double* c_out,
+              double* w_out) {
   static const NormalTable table;
   constexpr int kMaxRun = 32;
   const int m = k1 - k0 + 1;
@@ -89,7 +91,7 @@ bool fit_step(const float* prof, int k0, int k1, double c0, double w0, double* c
     const double dc = (ww * rc - cw * rw) / dd, dw = (cc * rw - cw * rc) / dd;
     c += dc;
     w += dw;
-    if (!(std::abs(c - c0) <= 1.0 && w > 0.25 && w < 6.0)) return false;
+    if (!(std::abs(c - c0) <= max_shift && w > 0.25 && w < 6.0)) return false;
     if (std::abs(dc) < 1e-2 && std::abs(dw) < 5e-2) break;  // Gauss-Newton: the next step would be ~1e-4
   }
   *c_out = c;
@@ -101,15 +103,17 @@ bool fit_step(const float* prof, int k0, int k1, double c0, double w0, double* c
 
 std::vector<Peak> scan_runs(const cv::Mat& img, const CameraModel& cam, const Eigen::Vector2d& centre,
                             const Eigen::Vector2d& d, const ScanPattern& pattern, const CornerOptions& o,
-                            const ScanWindow& window, int* scanned, double flank_inner) {
+                            const ScanWindow& window, int* scanned, double flank_inner, double blur_scale) {
   const bool columns = std::abs(d.x()) >= std::abs(d.y());
   const Eigen::Vector2d n(-d.y(), d.x());
   // Offset across the edge per pixel along the run, signed; its magnitude
   // is the cosine between the run and the edge normal (>= 0.707).
   const double sn = columns ? n.y() : n.x(), cn = std::abs(sn);
   const double flank_outer = flank_inner + kFlankSpanPx;
-  // The fit spans the blurred step and its flat shoulders: +-3.5 px across the edge.
-  const int half_fit = std::max(3, int(std::lround(3.5 / cn)));
+  // The fit spans the blurred step and its flat shoulders: +-3.5 px across an edge of the nominal blur,
+  // blur_scale times that across a blurrier one; the isolation distance, the fit's starting width and
+  // how far it may move from the gradient peak scale with it too.
+  const int half_fit = std::max(3, int(std::lround(3.5 * blur_scale / cn)));
   const int f0 = int(std::ceil(flank_inner / cn)), f1 = std::max(f0, int(std::floor(flank_outer / cn)));
   const int reach = std::max(f1, half_fit) + 1;
   std::vector<Peak> peaks;
@@ -163,7 +167,7 @@ std::vector<Peak> scan_runs(const cv::Mat& img, const CameraModel& cam, const Ei
     for (int i : cands) {
       bool isolated = true;
       for (int j : cands)
-        isolated = isolated && (j == i || std::abs(j - i) * cn > 3.0 || grad[size_t(j)] < 0.3f * grad[size_t(i)]);
+        isolated = isolated && (j == i || std::abs(j - i) * cn > 3.0 * blur_scale || grad[size_t(j)] < 0.3f * grad[size_t(i)]);
       if (isolated && (best < 0 || grad[size_t(i)] > grad[size_t(best)])) best = i;
     }
     if (best < 0) continue;
@@ -174,12 +178,39 @@ std::vector<Peak> scan_runs(const cv::Mat& img, const CameraModel& cam, const Ei
     const double c0 = i + (den < 0.0 ? 0.5 * (gm - gp) / den : 0.0);
     const int k0 = std::max(0, i - half_fit), k1 = std::min(ns - 1, i + half_fit);
     double c, w;
-    if (!fit_step(prof.data(), k0, k1, c0, 0.8 / cn, &c, &w)) continue;
+    if (!fit_step(prof.data(), k0, k1, c0, 0.8 * blur_scale / cn, blur_scale, &c, &w)) continue;
     const double tau_c = k_first + c - p_run;
     const Eigen::Vector2d q = p + tau_c * (columns ? Eigen::Vector2d::UnitY() : Eigen::Vector2d::UnitX());
     peaks.push_back({line, {s + lambda, to_ideal(cam, q), double(g) / cn}, tau_c * sn, w * cn});
   }
   return peaks;
+}
+
+EdgeBlur edge_blur(const cv::Mat& img, const CameraModel& cam, const Eigen::Vector2d& centre,
+                   const Eigen::Vector2d& d, const ScanPattern& coarse_pattern, const CornerOptions& o,
+                   const ScanWindow& window, const std::vector<Peak>& coarse) {
+  EdgeBlur b;
+  b.flank_inner = clean_flank_inner(coarse);
+  if (coarse.empty()) return b;
+  // The probe: scan_runs fitting over +-8 px (blur_scale 8 / 3.5) without the flank test, on the
+  // first coarse lines.
+  CornerOptions probe = o;
+  probe.max_flank_ratio = 1.0;
+  const ScanPattern lines{coarse_pattern.near,
+                          std::min(coarse_pattern.far, coarse_pattern.near + (kBlurProbeLines - 1) * coarse_pattern.step),
+                          coarse_pattern.step};
+  int scanned = 0;
+  const std::vector<Peak> fits = scan_runs(img, cam, centre, d, lines, probe, window, &scanned,
+                                           kFlankInnerPx * 8.0 / 3.5, 8.0 / 3.5);
+  if (fits.size() < 3) return b;
+  std::vector<double> w;
+  for (const Peak& p : fits) w.push_back(p.width);
+  // The lower quartile: a disc rim or the other edge within a run only widens its fit.
+  std::nth_element(w.begin(), w.begin() + long(w.size() / 4), w.end());
+  const double from_fits = kFlankWidths * w[w.size() / 4];
+  b.blur_scale = std::max(1.0, from_fits / kFlankInnerPx);
+  b.flank_inner = std::max(b.flank_inner, from_fits);
+  return b;
 }
 
 }  // namespace selfview::detect::corner_detail

@@ -131,7 +131,22 @@ double clean_flank_inner(const std::vector<Peak>& coarse);
 /// n = perp(d)), converted to the run. A pixel run met twice is used once.
 std::vector<Peak> scan_runs(const cv::Mat& img, const CameraModel& cam, const Eigen::Vector2d& centre,
                             const Eigen::Vector2d& d, const ScanPattern& pattern, const CornerOptions& o,
-                            const ScanWindow& window, int* scanned, double flank_inner);
+                            const ScanWindow& window, int* scanned, double flank_inner, double blur_scale = 1.0);
+/// An edge's blur, for its fine pass: where the flanks of a clean step begin (clean_flank_inner of the
+/// coarse peaks, or kFlankWidths x the blur where that is wider), and how many times the nominal
+/// blur's scan distances it needs (1 up to a blur of kFlankInnerPx / kFlankWidths px). The blur is the
+/// lower quartile of the widths of step fits (fit_step's w) over the raw pixel runs of the first
+/// kBlurProbeLines coarse scan lines, each fitted over +-8 px: the coarse peaks' centroid width, read
+/// within +-kCentroidHalfPx, saturates near 1.1 px however blurred the edge is, so a defocused
+/// camera's flanks would be judged dirty and its corners lost.
+struct EdgeBlur {
+  double flank_inner = kFlankInnerPx;
+  double blur_scale = 1.0;
+};
+EdgeBlur edge_blur(const cv::Mat& img, const CameraModel& cam, const Eigen::Vector2d& centre,
+                   const Eigen::Vector2d& d, const ScanPattern& coarse_pattern, const CornerOptions& o,
+                   const ScanWindow& window, const std::vector<Peak>& coarse);
+constexpr int kBlurProbeLines = 8;
 
 // --- line fit (corners_line.cpp) ---------------------------------------------
 /// Variance of a fitted line's offset (along its normal) at `q`, from the
