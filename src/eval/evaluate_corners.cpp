@@ -294,6 +294,37 @@ std::vector<std::pair<std::string, Scenario>> harsh_variants(const Scenario& s, 
   return out;
 }
 
+/// The harsh effects that act on a frame without the plate: harsh_variants but the print's own
+/// (marks, bend, ink), which an on-line frame does not show.
+std::vector<std::pair<std::string, Scenario>> harsh_imaging_variants(const Scenario& s, const std::string& prefix) {
+  std::vector<std::pair<std::string, Scenario>> out;
+  for (auto& [label, v] : harsh_variants(s, prefix))
+    if (v.scene.plate_marks == s.scene.plate_marks && v.scene.plate_bend_m == s.scene.plate_bend_m &&
+        v.scene.ink_bleed == s.scene.ink_bleed)
+      out.emplace_back(label, v);
+  return out;
+}
+
+/// The fingers as machined parts: edges rounded to 0.2 and 0.5 mm (the truth stays the sharp corners,
+/// where the edge lines meet, so these rows measure the bias the rounding gives) and a specular
+/// highlight; and fingers of the albedo of what is behind them (the table on-line, the plate in a PCC
+/// view), whose edges then show by their shading alone.
+std::vector<std::pair<std::string, Scenario>> finger_variants(const Scenario& s, const std::string& prefix,
+                                                              bool online) {
+  std::vector<std::pair<std::string, Scenario>> out;
+  auto add = [&](const std::string& what, auto&& change) {
+    out.emplace_back(prefix + ", " + what, s);
+    change(&out.back().second);
+  };
+  add("edges rounded 0.2 mm", [](Scenario* v) { v->fingers.edge_radius_m = 0.0002; });
+  add("edges rounded 0.5 mm", [](Scenario* v) { v->fingers.edge_radius_m = 0.0005; });
+  add("specular", [](Scenario* v) { v->scene.finger_specular = 0.35, v->scene.finger_shininess = 30.0; });
+  add(online ? "finger albedo = table's" : "finger albedo = plate's", [online](Scenario* v) {
+    v->scene.finger_albedo = online ? v->scene.table_albedo : v->scene.plate_albedo;
+  });
+  return out;
+}
+
 }  // namespace
 
 eval::PointBound disc_centre_bound_in_image(const Scenario& s, const cv::Mat& expected_grey, const sim::Plane& plate,
@@ -319,6 +350,12 @@ CornerEvaluation evaluate_corners(const Scenario& s, const CornerEvaluationOptio
   int k = 0;
   for (const auto& [label, v] : imaging_variants(s, "on-line", {0.5, 1.0, 1.5}, {4.0, 8.0}))
     ev.rows.push_back(run(v, label, true, Prediction::kTrue, n, o.seed + (k++ < 3 ? 2 : 3)));
+  for (const auto& [label, v] : harsh_imaging_variants(s, "on-line"))
+    ev.rows.push_back(run(v, label, true, Prediction::kTrue, n, o.seed + 7));
+  for (const auto& [label, v] : finger_variants(s, "on-line", true))
+    ev.rows.push_back(run(v, label, true, Prediction::kTrue, n, o.seed + 8));
+  for (const auto& [label, v] : finger_variants(s, "PCC", false))
+    ev.rows.push_back(run(v, label, false, Prediction::kTrue, n, o.seed + 9));
   {
     Scenario v = s;  // a block standing in front of the inner right back corner
     v.scene.object_size_m << 0.01, 0.01, 0.03;
@@ -368,14 +405,14 @@ nlohmann::json to_json(const std::vector<CornerObservation>& corners) {
 std::string format_table(const CornerEvaluation& e) {
   std::ostringstream o;
   char line[220];
-  std::snprintf(line, sizeof line, "%-28s %6s %8s %6s %8s %8s %8s %8s %8s %8s\n", "fingertip corners", "frames",
+  std::snprintf(line, sizeof line, "%-36s %6s %8s %6s %8s %8s %8s %8s %8s %8s\n", "fingertip corners", "frames",
                 "visible", "found", "invented", "rms px", "worst px", "bias px", "CRB px", "rms/CRB");
   o << line;
   auto rows = [&](const std::vector<CornerStats>& rs, bool bias) {
     for (const auto& r : rs) {
       char b[16] = "";
       if (bias) std::snprintf(b, sizeof b, "%.3f", r.bias_px);
-      std::snprintf(line, sizeof line, "%-28s %6d %8d %6d %8d %8.3f %8.3f %8s %8.4f %8.2f\n", r.label.c_str(),
+      std::snprintf(line, sizeof line, "%-36s %6d %8d %6d %8d %8.3f %8.3f %8s %8.4f %8.2f\n", r.label.c_str(),
                     r.frames, r.truth_visible, r.found, r.invented, r.rms_px, r.worst_px, b, r.crb_px,
                     r.crb_px > 0.0 ? r.rms_px / r.crb_px : 0.0);
       o << line;
@@ -383,7 +420,7 @@ std::string format_table(const CornerEvaluation& e) {
   };
   rows(e.rows, true);
   if (!e.disc_rows.empty()) {
-    std::snprintf(line, sizeof line, "\n%-28s %6s %8s %6s %8s %8s %8s %8s %8s %8s\n", "disc centres", "frames",
+    std::snprintf(line, sizeof line, "\n%-36s %6s %8s %6s %8s %8s %8s %8s %8s %8s\n", "disc centres", "frames",
                   "visible", "found", "invented", "rms px", "worst px", "", "CRB px", "rms/CRB");
     o << line;
     rows(e.disc_rows, false);

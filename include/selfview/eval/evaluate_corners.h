@@ -51,7 +51,11 @@ struct CornerEvaluationOptions {
 
 /// Rows: on-line and PCC frames (both disturbance cases alternating) with
 /// the true pose and with the stale undisturbed mount as prediction, and
-/// acquisition; then on-line frames under more blur, more noise and an
+/// acquisition; then on-line frames under more blur, more noise, each harsh
+/// effect of a camera (uneven light, a soft shadow, gamma and auto-exposure,
+/// JPEG, defocus, motion blur), fingers with rounded edges (0.2, 0.5 mm:
+/// against the sharp corners, the rounding's bias), a specular highlight and
+/// fingers of the background's albedo, PCC frames with those fingers, and an
 /// object that hides a corner. Disc rows: plate-only views, under more blur
 /// and noise and under each harsh effect of real prints and cameras (uneven
 /// light, a soft shadow, printed marks, a bent sheet, ink bleed, gamma and
