@@ -192,6 +192,12 @@ EdgeBlur edge_blur(const cv::Mat& img, const CameraModel& cam, const Eigen::Vect
   EdgeBlur b;
   b.flank_inner = clean_flank_inner(coarse);
   if (coarse.empty()) return b;
+  // Only an edge whose coarse centroid width says its blur may exceed 1 px needs the probe: below
+  // that blur_scale is 1 whatever it finds.
+  std::vector<double> cw;
+  for (const Peak& p : coarse) cw.push_back(p.width);
+  std::nth_element(cw.begin(), cw.begin() + long(cw.size() / 2), cw.end());
+  if (cw[cw.size() / 2] < kBlurProbeCentroidWidthPx) return b;
   // The probe: scan_runs fitting over +-8 px (blur_scale 8 / 3.5) without the flank test, on the
   // first coarse lines.
   CornerOptions probe = o;

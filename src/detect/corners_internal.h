@@ -147,6 +147,11 @@ EdgeBlur edge_blur(const cv::Mat& img, const CameraModel& cam, const Eigen::Vect
                    const Eigen::Vector2d& d, const ScanPattern& coarse_pattern, const CornerOptions& o,
                    const ScanWindow& window, const std::vector<Peak>& coarse);
 constexpr int kBlurProbeLines = 8;
+/// The probe runs only where the coarse peaks' median centroid width reaches this. Measured on
+/// rendered edges (the renderer's PSF and pixel box, PSF sigma -> centroid width / probe fit width):
+/// 0.7 -> 1.00 / 0.71, 1.0 -> 1.15 / 0.98, 1.5 -> 1.26 / 1.47 px; so below it the blur is under
+/// about 1 px, where blur_scale is 1 anyway, and the tracking pass pays nothing for the probe.
+constexpr double kBlurProbeCentroidWidthPx = 1.10;
 
 // --- line fit (corners_line.cpp) ---------------------------------------------
 /// Variance of a fitted line's offset (along its normal) at `q`, from the
