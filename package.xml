@@ -49,6 +49,8 @@
   <depend>std_srvs</depend>
   <depend>cv_bridge</depend>
   <depend>image_transport</depend>
+  <!-- camera_info_url: a ROS calibration read as usb_cam reads it. -->
+  <depend>camera_info_manager</depend>
   <depend>diagnostic_updater</depend>
   <depend>dynamic_reconfigure</depend>
   <depend>nodelet</depend>

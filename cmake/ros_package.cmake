@@ -3,7 +3,7 @@
 # generators must run first).
 set(SELFVIEW_CATKIN_COMPONENTS
   tf2 tf2_ros tf2_eigen tf2_geometry_msgs geometry_msgs sensor_msgs std_msgs diagnostic_msgs std_srvs
-  cv_bridge image_transport diagnostic_updater dynamic_reconfigure nodelet pluginlib)
+  cv_bridge image_transport camera_info_manager diagnostic_updater dynamic_reconfigure nodelet pluginlib)
 find_package(catkin REQUIRED COMPONENTS roscpp message_generation ${SELFVIEW_CATKIN_COMPONENTS})
 add_message_files(DIRECTORY msg FILES Status.msg)
 add_service_files(DIRECTORY srv FILES CalibrateOffline.srv)

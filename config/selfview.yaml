@@ -32,7 +32,9 @@ sim:                         # the simulated camera (see config/README.md, "Simu
                                             # gripper.yaml, hand_eye.yaml are exported here and read back
 
 # --- calibration files (written by the off-line calibration; config/README.md) ---
-camera_file: ""              # camera.yaml   (required unless source: sim)
+camera_file: ""              # camera.yaml   (required unless source: sim or camera_info_url is given)
+camera_info_url: ""          # or usb_cam's: the camera's ROS calibration (file:///.../ost.yaml, package://...),
+                             # fitted to selfview's model; refused when the fit's worst error exceeds 0.05 px
 gripper_file: ""             # gripper.yaml
 hand_eye_file: ""            # hand_eye.yaml: the reference the on-line estimate starts from and ~reset returns to
 save_file: ""                # where ~save writes (atomically); "": <hand_eye stem>.online.yaml beside

@@ -15,7 +15,8 @@
   <arg name="framerate" default="" doc="source v4l2: requested frame rate, Hz (empty: the config file's, 30)"/>
   <arg name="image" default="" doc="source topic: the image topic, e.g. /usb_cam/image_raw (empty: image_raw)"/>
   <arg name="camera_info" default="" doc="source topic: true | false | auto, subscribe to the image's camera_info"/>
-  <arg name="camera_file" default="" doc="camera.yaml (required unless source sim)"/>
+  <arg name="camera_file" default="" doc="camera.yaml (required unless source sim or camera_info_url)"/>
+  <arg name="camera_info_url" default="" doc="instead of camera_file: the camera's ROS calibration (ost.yaml; file:// or package://), fitted to selfview's model"/>
   <arg name="gripper_file" default="" doc="gripper.yaml (required unless source sim)"/>
   <arg name="hand_eye_file" default="" doc="hand_eye.yaml, the reference sent at start (required unless source sim)"/>
   <arg name="gripper_frame" default="" doc="tf parent (empty: gripper)"/>
@@ -39,6 +40,7 @@
       <param if="$(eval image != '')" name="topic/image" value="$(arg image)"/>
       <param if="$(eval camera_info != '')" name="topic/camera_info" value="$(arg camera_info)"/>
       <param if="$(eval camera_file != '')" name="camera_file" value="$(arg camera_file)"/>
+      <param if="$(eval camera_info_url != '')" name="camera_info_url" value="$(arg camera_info_url)"/>
       <param if="$(eval gripper_file != '')" name="gripper_file" value="$(arg gripper_file)"/>
       <param if="$(eval hand_eye_file != '')" name="hand_eye_file" value="$(arg hand_eye_file)"/>
       <param if="$(eval gripper_frame != '')" name="gripper_frame" value="$(arg gripper_frame)"/>
@@ -61,6 +63,7 @@
       <param if="$(eval image != '')" name="topic/image" value="$(arg image)"/>
       <param if="$(eval camera_info != '')" name="topic/camera_info" value="$(arg camera_info)"/>
       <param if="$(eval camera_file != '')" name="camera_file" value="$(arg camera_file)"/>
+      <param if="$(eval camera_info_url != '')" name="camera_info_url" value="$(arg camera_info_url)"/>
       <param if="$(eval gripper_file != '')" name="gripper_file" value="$(arg gripper_file)"/>
       <param if="$(eval hand_eye_file != '')" name="hand_eye_file" value="$(arg hand_eye_file)"/>
       <param if="$(eval gripper_frame != '')" name="gripper_frame" value="$(arg gripper_frame)"/>

@@ -9,10 +9,12 @@
 #include <filesystem>
 #include <sstream>
 
+#include <camera_info_manager/camera_info_manager.h>
 #include <cv_bridge/cv_bridge.h>
 #include <ros/master.h>
 #include <sensor_msgs/image_encodings.h>
 
+#include "selfview/node/camera_info.h"
 #include "selfview/node/debug_draw.h"
 #include "selfview/online/offline.h"
 #include "selfview/online/options_file.h"
@@ -32,6 +34,32 @@ static_assert(selfview::Status::STARTUP == static_cast<int>(node::TfState::kStar
 namespace {
 
 [[noreturn]] void fatal(const std::string& msg) { throw std::runtime_error("selfview: " + msg); }
+
+// The calibration a camera_info_url names, read by camera_info_manager (its messages name what failed)
+// and fitted to the kappa model (node/camera_info.h). The manager is let go at once: its
+// set_camera_info service is the camera driver's to offer, not the node's.
+CameraFile camera_file_from_url(const ros::NodeHandle& pnh, const std::string& url) {
+  const std::string where = "parameter " + pnh.resolveName("camera_info_url") + " '" + url + "'";
+  sensor_msgs::CameraInfo msg;
+  {
+    camera_info_manager::CameraInfoManager manager(ros::NodeHandle(pnh, "camera_info_url"),
+                                                   pnh.param<std::string>("camera_name", "camera"));
+    if (!manager.validateURL(url)) fatal(where + ": not a URL camera_info_manager reads (file://, package://)");
+    if (!manager.loadCameraInfo(url)) fatal(where + ": could not be read (camera_info_manager's warning above names why)");
+    msg = manager.getCameraInfo();
+  }
+  calib::CameraInfo info;
+  try {
+    info = ros_conv::from_camera_info_msg(msg);
+  } catch (const std::exception& e) {
+    fatal(where + ": not a camera calibration: " + e.what());
+  }
+  try {
+    return node::camera_file_from_camera_info(info, where);
+  } catch (const std::invalid_argument& e) {
+    fatal(e.what());
+  }
+}
 
 template <typename T>
 T required(const ros::NodeHandle& pnh, const std::string& key) {
@@ -187,6 +215,12 @@ SelfViewNode::SelfViewNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   // --- the simulated camera exports its own calibration files ------------------
   std::optional<Scenario> scenario;
   std::string camera_path = pnh_.param<std::string>("camera_file", "");
+  // usb_cam's camera_info_url (file://, package://, as camera_info_manager resolves it): the camera's
+  // ROS calibration, in place of camera_file.
+  const std::string info_url = pnh_.param<std::string>("camera_info_url", "");
+  if (!info_url.empty() && !camera_path.empty())
+    fatal("parameters " + pnh_.resolveName("camera_file") + " and " + pnh_.resolveName("camera_info_url") +
+          " are both set: give one");
   std::string gripper_path = pnh_.param<std::string>("gripper_file", "");
   std::string hand_eye_path = pnh_.param<std::string>("hand_eye_file", "");
   if (source_name_ == "sim") {
@@ -205,11 +239,14 @@ SelfViewNode::SelfViewNode(ros::NodeHandle nh, ros::NodeHandle pnh)
       ROS_INFO("selfview: sim: calibration files of scenario '%s' exported to %s", scenario->name.c_str(), dir.c_str());
     }
   }
-  if (camera_path.empty()) fatal("parameter " + pnh_.resolveName("camera_file") + " is required");
+  if (camera_path.empty() && info_url.empty())
+    fatal("parameter " + pnh_.resolveName("camera_file") + " (or " + pnh_.resolveName("camera_info_url") +
+          ") is required");
   if (gripper_path.empty()) fatal("parameter " + pnh_.resolveName("gripper_file") + " is required");
   if (hand_eye_path.empty()) fatal("parameter " + pnh_.resolveName("hand_eye_file") + " is required");
   // The loaders name the file and key of any problem.
-  camera_file_ = load_camera_file(camera_path);
+  camera_file_ = info_url.empty() ? load_camera_file(camera_path) : camera_file_from_url(pnh_, info_url);
+  if (!info_url.empty()) ROS_INFO("selfview: camera model from %s", camera_file_.source.c_str());
   gripper_file_ = load_gripper_file(gripper_path);
   hand_eye_ = load_hand_eye_file(hand_eye_path);
   points_ = hand_eye_.gripper_points.empty() ? nominal_gripper_points(gripper_file_) : hand_eye_.gripper_points;

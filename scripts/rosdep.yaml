@@ -8,6 +8,7 @@ benchmark: {debian: [libbenchmark-dev]}
 boost: {debian: [libboost-dev, libboost1.74-dev]}
 build-essential: {debian: [build-essential, g++, make]}
 camera_calibration_parsers: {debian: [libcamera-calibration-parsers-dev]}
+camera_info_manager: {debian: [libcamera-info-manager-dev]}
 catkin: {debian: [catkin, python3-catkin-pkg, python3-empy]}
 ccache: {debian: [ccache]}
 clang: {debian: [clang-14, libclang-rt-14-dev, libomp-14-dev, llvm-14]}

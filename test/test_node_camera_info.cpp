@@ -87,5 +87,44 @@ TEST(NodeCameraInfo, SizeRefusalNamesBothSizes) {
   EXPECT_NE(why.find("768x576"), std::string::npos);
 }
 
+// camera_info_url: a ROS calibration becomes the node's model by the kappa fit. The published
+// camera_info of a model comes back to that model (the two fits' residuals, each <= 0.05 px), and a
+// file that is no calibration, or a lens the kappa model cannot hold, is refused naming where it came from.
+TEST(NodeCameraInfo, CameraInfoUrlsCalibrationIsFittedOrRefused) {
+  const std::string url = "file:///robot/ost.yaml";
+  for (const CameraModel& cam : {paper_camera(), CameraModel::paper(640, 480, 600.0, 2.5e-7),
+                               CameraModel::paper(1280, 720, 900.0, 8e-8)}) {
+    const calib::CameraInfo info = camera_info_of(cam);
+    ASSERT_EQ(info.distortion_model, "plumb_bob");
+    const CameraFile f = camera_file_from_camera_info(info, url);
+    EXPECT_EQ(f.camera.width, cam.width);
+    EXPECT_EQ(f.camera.height, cam.height);
+    const CameraInfoComparison back = compare_camera_info(camera_info_of(f.camera), cam);
+    std::printf("[camera_info] %dx%d f %.0f through camera_info_url and back: %.4f px worst; %s\n", cam.width,
+                cam.height, cam.fx, back.max_px, f.source.c_str());
+    EXPECT_LT(back.max_px, 0.1);
+    EXPECT_NEAR(f.camera.fx, cam.fx, 0.01 * cam.fx);
+    EXPECT_EQ(f.source.rfind(url, 0), 0u);
+  }
+  calib::CameraInfo none = camera_info_of(paper_camera());
+  none.K.setZero();  // what a driver publishes before any calibration
+  try {
+    camera_file_from_camera_info(none, url);
+    ADD_FAILURE() << "an all-zero K accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find(url), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("focal"), std::string::npos) << e.what();
+  }
+  calib::CameraInfo tangential = camera_info_of(paper_camera());
+  tangential.D(2) = 2e-3;  // p1: beyond a single radial term
+  try {
+    camera_file_from_camera_info(tangential, url);
+    ADD_FAILURE() << "a tangential lens accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find(url), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("0.05"), std::string::npos) << e.what();
+  }
+}
+
 }  // namespace
 }  // namespace selfview::node

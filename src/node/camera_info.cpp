@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <optional>
+#include <stdexcept>
 
 #include "selfview/calib/camera_info.h"
 
@@ -101,6 +102,23 @@ std::string camera_info_size_refusal(const calib::CameraInfo& info, const Camera
   return "camera_info says " + std::to_string(info.width) + "x" + std::to_string(info.height) +
          ", not the calibrated size " + std::to_string(cam.width) + "x" + std::to_string(cam.height) +
          " (camera_file)";
+}
+
+CameraFile camera_file_from_camera_info(const calib::CameraInfo& info, const std::string& where) {
+  try {
+    info.validate();
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(where + ": not a camera calibration: " + e.what());
+  }
+  const calib::KappaFitResult r = calib::fit_kappa_from_plumb_bob(info);
+  if (!r.ok) throw std::invalid_argument(where + ": " + r.reason);
+  CameraFile f;
+  f.camera = r.camera;
+  char b[160];
+  std::snprintf(b, sizeof b, " (%s, kappa fitted over %d pixels: rms %.4f px, worst %.4f px)",
+                info.distortion_model.c_str(), r.error.samples, r.error.rms_px, r.error.max_px);
+  f.source = where + b;
+  return f;
 }
 
 }  // namespace selfview::node

@@ -16,8 +16,10 @@ def find_node():
     return find_exe("selfview_node")
 
 
-def run(*params):
-    r = subprocess.run([find_node(), "__name:=selfview_bad"] + list(params), capture_output=True, text=True,
+def run(*params, name="selfview_bad"):
+    # Private parameters given as _key:= stay on the parameter server: a case that sets a key the
+    # others do not set runs under a name of its own.
+    r = subprocess.run([find_node(), "__name:=" + name] + list(params), capture_output=True, text=True,
                        timeout=30)
     return r.returncode, r.stdout + r.stderr
 
@@ -63,6 +65,45 @@ class BadFile(unittest.TestCase):
         code, out = run(*(self.files()[:3] + ["_source:=v4l2", "_v4l2/device:=/dev/video_selfview_none"]))
         self.assertEqual(code, 1, out)
         self.assertIn("/dev/video_selfview_none", out)
+
+    def test_camera_info_url_refusals_name_it(self):
+        # usb_cam's camera_info_url in place of camera_file: an ost.yaml that selfview export-camera-info wrote,
+        # then broken; each refusal is fatal at start and names the parameter and the URL.
+        import yaml
+        ost = os.path.join(self.dir, "ost.yaml")
+        subprocess.run([find_exe("selfview"), "export-camera-info", os.path.join(self.dir, "camera.yaml"), "--out", ost],
+                       check=True, capture_output=True)
+        good = yaml.safe_load(open(ost))
+        rest = self.files()[1:]
+
+        code, out = run(*(self.files() + ["_camera_info_url:=file://" + ost]), name="selfview_bad_url_both")
+        self.assertEqual(code, 1, out)
+        self.assertIn("give one", out)
+
+        missing = "file://" + os.path.join(self.dir, "nope", "ost.yaml")
+        code, out = run(*(rest + ["_camera_info_url:=" + missing]), name="selfview_bad_url_missing")
+        self.assertEqual(code, 1, out)
+        self.assertIn(missing, out)
+        self.assertIn("camera_info_url", out)
+
+        def broken(name, change):
+            d = yaml.safe_load(yaml.safe_dump(good))
+            change(d)
+            p = os.path.join(self.dir, name)
+            yaml.safe_dump(d, open(p, "w"))
+            return "file://" + p
+
+        uncalibrated = broken("ost_zero_k.yaml", lambda d: d["camera_matrix"].update(data=[0.0] * 9))
+        code, out = run(*(rest + ["_camera_info_url:=" + uncalibrated]), name="selfview_bad_url_zero_k")
+        self.assertEqual(code, 1, out)
+        self.assertIn(uncalibrated, out)
+        self.assertIn("not a camera calibration", out)
+
+        tangential = broken("ost_tangential.yaml", lambda d: d["distortion_coefficients"]["data"].__setitem__(2, 2e-3))
+        code, out = run(*(rest + ["_camera_info_url:=" + tangential]), name="selfview_bad_url_tangential")
+        self.assertEqual(code, 1, out)
+        self.assertIn(tangential, out)
+        self.assertIn("0.05", out)
 
     def test_good_files_start(self):
         p = subprocess.Popen([find_node(), "__name:=selfview_good"] + self.files(), stdout=subprocess.PIPE,

@@ -19,6 +19,7 @@ import rostest
 import tf2_ros
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray
+from sensor_msgs.msg import CameraInfo
 from geometry_msgs.msg import TransformStamped
 from tf2_msgs.msg import TFMessage
 
@@ -258,6 +259,38 @@ class CameraChain(unittest.TestCase):
         warned = [l for l in log if "disagrees with camera_file" in l]
         self.assertEqual(len(warned), 1, "warned %d times" % len(warned))
         self.assertIn("cx 385.500", warned[0])
+
+    def test_4_camera_info_url_in_place_of_camera_file(self):
+        # usb_cam's camera_info_url: the node reads the ost.yaml the camera reads and fits its own model to it;
+        # the camera's camera_info then agrees with the node's model, and the frames are measured.
+        # The ost.yaml's cx is 1 px off camera.yaml's, so that the published K tells which model is used, and
+        # the hand-eye file has no camera key of its own (which would take precedence over either).
+        name = "selfview_chain_url"
+        ost = write_ost(self.d, cx_offset=1.0)
+        he = yaml.safe_load(open(os.path.join(self.d, "hand_eye.yaml")))
+        del he["camera"]
+        he_path = os.path.join(self.d, "hand_eye_without_camera.yaml")
+        yaml.safe_dump(he, open(he_path, "w"))
+        node = start_topic_node(name, self.d, topic__image="/usb_cam/image_raw", topic__camera_info=True,
+                                camera_file="", camera_info_url="file://" + ost, hand_eye_file=he_path)
+        self.procs.append(node)
+        log = []
+        threading.Thread(target=lambda: log.extend(node.stdout), daemon=True).start()
+        self.addCleanup(lambda: print("".join(log[-30:])))
+        info_msg = rospy.wait_for_message("/" + name + "/camera_info", CameraInfo, timeout=15.0)
+        K = yaml.safe_load(open(ost))["camera_matrix"]["data"]
+        dK = max(abs(a - b) for a, b in zip(info_msg.K, K))
+        print("[camera_chain] camera_info_url: the node's K within %.4f px of the ost.yaml's" % dK)
+        self.assertLess(dK, 0.05, "the node's model is not the camera_info_url's")
+        self.start_camera(ost)
+        self.assertIsNotNone(self.wait_status("/" + name + "/status", lambda s: s.measured, 30.0),
+                             "no measured transform with the camera_info_url's model")
+        end, info = time.time() + 10.0, []
+        while time.time() < end and not info:
+            rospy.sleep(0.3)
+            with self.lock:
+                info = [kv.value for s in self.diag if name in s.name for kv in s.values if kv.key == "camera_info"]
+        self.assertTrue(info and info[-1].startswith("agrees"), "camera_info check: %s" % info)
 
     def test_1_optical_frame(self):
         self.check_chain("selfview_chain", False)

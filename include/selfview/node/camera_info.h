@@ -5,12 +5,14 @@
 // (1 + k1 r^2 + ...): it goes out as the plumb_bob model fitted to it over the whole image
 // (calib::plumb_bob_from_kappa, worst error <= 0.05 px), or, when no such fit exists, under its own
 // name, distortion_model "selfview_kdu", D = [kdu].
-// In: a camera's CameraInfo compared with the node's model, as the pixels the two put a ray at.
+// In: a camera's CameraInfo compared with the node's model, as the pixels the two put a ray at; or,
+// with the camera_info_url parameter, a ROS calibration as the node's model (fitted to it).
 #pragma once
 
 #include <string>
 
 #include "selfview/calib/camera_info.h"
+#include "selfview/calib/files.h"
 #include "selfview/camera.h"
 
 namespace selfview::node {
@@ -38,5 +40,11 @@ CameraInfoComparison compare_camera_info(const calib::CameraInfo& info, const Ca
 /// Why a frame that came with `info` is refused (empty: it is not): the camera_info's size (when
 /// given, i.e. non-zero) is not the calibrated size of `cam`. Names both sizes.
 std::string camera_info_size_refusal(const calib::CameraInfo& info, const CameraModel& cam);
+
+/// A ROS calibration (the CameraInfo a camera_info_url names) as the node's camera file: the kappa model
+/// fitted to it over the whole image (calib::fit_kappa_from_plumb_bob, as `selfview import-camera-info`),
+/// with `where` and the fit's rms and worst error in its source. Throws std::invalid_argument naming
+/// `where` when the CameraInfo is not a calibration (e.g. K all zero) or the fit is refused (> 0.05 px).
+CameraFile camera_file_from_camera_info(const calib::CameraInfo& info, const std::string& where);
 
 }  // namespace selfview::node
