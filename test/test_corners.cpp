@@ -110,8 +110,8 @@ TEST(Corners, PccFramesAccuracyRegressionGuard) {
 }
 
 // A defocused camera: the scan distances follow the blur measured on each edge (the fits' width), so
-// the corners are found at PSF 1.5 and 2 px as at the nominal 0.7, with nothing invented. Before
-// they did (fixed distances for the nominal blur), PSF 2 px found none.
+// most corners are found at PSF 1.5 and 2 px, with nothing invented (distances fixed for the nominal
+// 0.7 px would find none at 2 px).
 TEST(Corners, ADefocusedCameraKeepsItsCorners) {
   for (double psf : {1.5, 2.0}) {
     Scenario s = paper();
