@@ -212,12 +212,12 @@ Scenario load_scenario(const std::string& path) {
     s.fingers.depth_m = f["depth_m"].positive();
     s.fingers.length_m = f["length_m"].positive();
     if (f.has("edge_radius_m")) {
-      s.fingers.edge_radius_m = f["edge_radius_m"].non_negative();
-      const double most = std::min(0.002, 0.5 * std::min(s.fingers.thickness_m, s.fingers.depth_m));
-      if (!(s.fingers.edge_radius_m <= 0.002 && s.fingers.edge_radius_m < 0.5 * std::min(s.fingers.thickness_m,
-                                                                                           s.fingers.depth_m)))
-        f["edge_radius_m"].fail("must be in [0, " + std::to_string(most) +
-                                ") m (0.002 at most, and under half the thickness and depth)");
+      const double r = f["edge_radius_m"].non_negative();
+      const double half = 0.5 * std::min(s.fingers.thickness_m, s.fingers.depth_m);
+      if (!(r <= 0.002 && r < half))
+        f["edge_radius_m"].fail("must be at most 0.002 m and under half the thickness and depth (" +
+                                std::to_string(half) + " m), got " + std::to_string(r));
+      s.fingers.edge_radius_m = r;
     }
   }
   if (top.has("scene")) {

@@ -106,24 +106,22 @@ TEST(NodeCameraInfo, CameraInfoUrlsCalibrationIsFittedOrRefused) {
     EXPECT_NEAR(f.camera.fx, cam.fx, 0.01 * cam.fx);
     EXPECT_EQ(f.source.rfind(url, 0), 0u);
   }
+  // Refused, the message naming the URL and `why`.
+  const auto refused = [&](const calib::CameraInfo& info, const std::string& why) {
+    try {
+      camera_file_from_camera_info(info, url);
+      ADD_FAILURE() << "accepted; expected a refusal naming '" << why << "'";
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find(url), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find(why), std::string::npos) << e.what();
+    }
+  };
   calib::CameraInfo none = camera_info_of(paper_camera());
   none.K.setZero();  // what a driver publishes before any calibration
-  try {
-    camera_file_from_camera_info(none, url);
-    ADD_FAILURE() << "an all-zero K accepted";
-  } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find(url), std::string::npos) << e.what();
-    EXPECT_NE(std::string(e.what()).find("focal"), std::string::npos) << e.what();
-  }
+  refused(none, "focal");
   calib::CameraInfo tangential = camera_info_of(paper_camera());
   tangential.D(2) = 2e-3;  // p1: beyond a single radial term
-  try {
-    camera_file_from_camera_info(tangential, url);
-    ADD_FAILURE() << "a tangential lens accepted";
-  } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find(url), std::string::npos) << e.what();
-    EXPECT_NE(std::string(e.what()).find("0.05"), std::string::npos) << e.what();
-  }
+  refused(tangential, "0.05");
 }
 
 }  // namespace

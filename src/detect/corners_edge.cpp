@@ -190,14 +190,11 @@ EdgeBlur edge_blur(const cv::Mat& img, const CameraModel& cam, const Eigen::Vect
                    const Eigen::Vector2d& d, const ScanPattern& coarse_pattern, const CornerOptions& o,
                    const ScanWindow& window, const std::vector<Peak>& coarse) {
   EdgeBlur b;
-  b.flank_inner = clean_flank_inner(coarse);
-  if (coarse.empty()) return b;
   // Only an edge whose coarse centroid width says its blur may exceed 1 px needs the probe: below
   // that blur_scale is 1 whatever it finds.
-  std::vector<double> cw;
-  for (const Peak& p : coarse) cw.push_back(p.width);
-  std::nth_element(cw.begin(), cw.begin() + long(cw.size() / 2), cw.end());
-  if (cw[cw.size() / 2] < kBlurProbeCentroidWidthPx) return b;
+  const double centroid_width = median_width(coarse);
+  b.flank_inner = std::max(kFlankInnerPx, kFlankWidths * centroid_width);  // clean_flank_inner
+  if (coarse.empty() || centroid_width < kBlurProbeCentroidWidthPx) return b;
   // The probe: scan_runs fitting over +-8 px (blur_scale 8 / 3.5) without the flank test, on the
   // first coarse lines.
   CornerOptions probe = o;
@@ -210,6 +207,7 @@ EdgeBlur edge_blur(const cv::Mat& img, const CameraModel& cam, const Eigen::Vect
                                            kFlankInnerPx * 8.0 / 3.5, 8.0 / 3.5);
   if (fits.size() < 3) return b;
   std::vector<double> w;
+  w.reserve(fits.size());
   for (const Peak& p : fits) w.push_back(p.width);
   // The lower quartile: a disc rim or the other edge within a run only widens its fit.
   std::nth_element(w.begin(), w.begin() + long(w.size() / 4), w.end());

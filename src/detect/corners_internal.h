@@ -121,6 +121,8 @@ std::vector<EdgePoint> strongest_per_line(const std::vector<Peak>& peaks);
 /// edge's typical profile width over the coarse peaks (a blurrier camera, a
 /// wider clean zone), at least kFlankInnerPx.
 double clean_flank_inner(const std::vector<Peak>& coarse);
+/// The median of the peaks' profile widths (0 for none).
+double median_width(const std::vector<Peak>& peaks);
 
 // --- edge location (corners_edge.cpp) ----------------------------------------
 /// The fine pass along an edge leaving `centre` in direction d (distorted

@@ -93,13 +93,17 @@ std::vector<EdgePoint> strongest_per_line(const std::vector<Peak>& peaks) {
   return out;
 }
 
-double clean_flank_inner(const std::vector<Peak>& coarse) {
-  if (coarse.empty()) return kFlankInnerPx;
+double median_width(const std::vector<Peak>& peaks) {
+  if (peaks.empty()) return 0.0;
   std::vector<double> widths;
-  widths.reserve(coarse.size());
-  for (const Peak& p : coarse) widths.push_back(p.width);
+  widths.reserve(peaks.size());
+  for (const Peak& p : peaks) widths.push_back(p.width);
   std::nth_element(widths.begin(), widths.begin() + long(widths.size() / 2), widths.end());
-  return std::max(kFlankInnerPx, kFlankWidths * widths[widths.size() / 2]);
+  return widths[widths.size() / 2];
+}
+
+double clean_flank_inner(const std::vector<Peak>& coarse) {
+  return std::max(kFlankInnerPx, kFlankWidths * median_width(coarse));
 }
 
 }  // namespace selfview::detect::corner_detail

@@ -271,37 +271,31 @@ std::vector<std::pair<std::string, Scenario>> imaging_variants(const Scenario& s
 
 /// The scenario under each harsh effect of real prints and cameras
 /// (config/scenarios/README.md), labelled.
-std::vector<std::pair<std::string, Scenario>> harsh_variants(const Scenario& s, const std::string& prefix) {
+/// With `print`, the print's own effects (marks, bend, ink) too, which only a view of the plate shows.
+std::vector<std::pair<std::string, Scenario>> harsh_variants(const Scenario& s, const std::string& prefix,
+                                                             bool print = true) {
   std::vector<std::pair<std::string, Scenario>> out;
   auto add = [&](const std::string& what, auto&& change) {
     out.emplace_back(prefix + ", " + what, s);
     change(&out.back().second);
   };
+  auto add_print = [&](const std::string& what, auto&& change) {
+    if (print) add(what, change);
+  };
   add("light 3:1", [](Scenario* v) { v->imaging.illumination_ratio = 3.0, v->imaging.illumination_angle_rad = 0.4; });
   add("shadow 3:1", [](Scenario* v) {
     v->imaging.shadow_depth = 2.0 / 3.0, v->imaging.shadow_width_px = 150.0, v->imaging.shadow_angle_rad = 2.0;
   });
-  add("digits", [](Scenario* v) { v->scene.plate_marks = "digits"; });
-  add("digits+lines", [](Scenario* v) { v->scene.plate_marks = "both"; });
-  add("bent 1 mm", [](Scenario* v) { v->scene.plate_bend_m = 0.001; });
-  add("ink +3%", [](Scenario* v) { v->scene.ink_bleed = 0.03; });
-  add("ink -3%", [](Scenario* v) { v->scene.ink_bleed = -0.03; });
+  add_print("digits", [](Scenario* v) { v->scene.plate_marks = "digits"; });
+  add_print("digits+lines", [](Scenario* v) { v->scene.plate_marks = "both"; });
+  add_print("bent 1 mm", [](Scenario* v) { v->scene.plate_bend_m = 0.001; });
+  add_print("ink +3%", [](Scenario* v) { v->scene.ink_bleed = 0.03; });
+  add_print("ink -3%", [](Scenario* v) { v->scene.ink_bleed = -0.03; });
   add("gamma 2.2 + AE", [](Scenario* v) { v->imaging.gamma = 2.2, v->imaging.auto_exposure_grey = 100.0; });
   add("JPEG q60", [](Scenario* v) { v->imaging.jpeg_quality = 60; });
   add("JPEG q90", [](Scenario* v) { v->imaging.jpeg_quality = 90; });
   add("defocus 2 px", [](Scenario* v) { v->imaging.psf_sigma_px = 2.0; });
   add("motion 3 px", [](Scenario* v) { v->imaging.motion_blur_px = 3.0, v->imaging.motion_blur_angle_rad = 0.7; });
-  return out;
-}
-
-/// The harsh effects that act on a frame without the plate: harsh_variants but the print's own
-/// (marks, bend, ink), which an on-line frame does not show.
-std::vector<std::pair<std::string, Scenario>> harsh_imaging_variants(const Scenario& s, const std::string& prefix) {
-  std::vector<std::pair<std::string, Scenario>> out;
-  for (auto& [label, v] : harsh_variants(s, prefix))
-    if (v.scene.plate_marks == s.scene.plate_marks && v.scene.plate_bend_m == s.scene.plate_bend_m &&
-        v.scene.ink_bleed == s.scene.ink_bleed)
-      out.emplace_back(label, v);
   return out;
 }
 
@@ -350,7 +344,7 @@ CornerEvaluation evaluate_corners(const Scenario& s, const CornerEvaluationOptio
   int k = 0;
   for (const auto& [label, v] : imaging_variants(s, "on-line", {0.5, 1.0, 1.5}, {4.0, 8.0}))
     ev.rows.push_back(run(v, label, true, Prediction::kTrue, n, o.seed + (k++ < 3 ? 2 : 3)));
-  for (const auto& [label, v] : harsh_imaging_variants(s, "on-line"))
+  for (const auto& [label, v] : harsh_variants(s, "on-line", false))
     ev.rows.push_back(run(v, label, true, Prediction::kTrue, n, o.seed + 7));
   for (const auto& [label, v] : finger_variants(s, "on-line", true))
     ev.rows.push_back(run(v, label, true, Prediction::kTrue, n, o.seed + 8));
