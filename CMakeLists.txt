@@ -17,6 +17,9 @@ option(SELFVIEW_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
 # scripts/test turns it off, since it has run them in the plain build of the
 # same tree, and builds only the ROS tests in the catkin workspace.
 option(SELFVIEW_CATKIN_CORE_TESTS "With catkin, also build the ROS-free layers' gtests" ON)
+# The test bench's own gtests (the renderer's, the evaluations' and the AX = XB comparison's):
+# scripts/test's sanitizer build leaves them out, as it instruments the product.
+option(SELFVIEW_BUILD_BENCH_TESTS "Build the test bench's own gtests (sim, eval)" ON)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)

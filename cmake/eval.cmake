@@ -15,7 +15,7 @@ target_link_libraries(selfview_eval PUBLIC selfview_online selfview_calib selfvi
 # The AX = XB peers: OpenCV's calibrateHandEye (calib3d) and ViSP's vpHandEyeCalibration.
 target_include_directories(selfview_eval SYSTEM PRIVATE ${VISP_INCLUDE_DIRS})
 
-if(SELFVIEW_BUILD_CORE_TESTS)
+if(SELFVIEW_BUILD_CORE_TESTS AND SELFVIEW_BUILD_BENCH_TESTS)
   selfview_add_gtest(test_evaluate test/test_evaluate.cpp)
   target_link_libraries(test_evaluate selfview_eval)
   add_dependencies(test_evaluate selfview)

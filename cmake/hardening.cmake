@@ -36,8 +36,7 @@ endif()
 
 if(SELFVIEW_SANITIZE OR SELFVIEW_FUZZ)
   # Line tables only: enough for the reports' stacks, and much cheaper to build.
-  # The tree's path is mapped to "." in them, so that objects do not depend on
-  # where the clone is (ccache shares them between clones: scripts/lib.sh).
+  # The tree's path is mapped to "." in them: the reports name ./src/... wherever the clone is.
   set(flags -fno-omit-frame-pointer -g1 -fdebug-prefix-map=${CMAKE_SOURCE_DIR}=.)
   if(SELFVIEW_SANITIZE)
     # Any report fails the run: no recovery from a UBSan finding either.
@@ -48,13 +47,21 @@ if(SELFVIEW_SANITIZE OR SELFVIEW_FUZZ)
     # The libraries get libFuzzer's coverage instrumentation (the fuzzers link libFuzzer itself).
     set(cov -fsanitize=fuzzer-no-link)
   endif()
+  # The test bench (the renderer, the evaluations) keeps ASan (or TSan) but not UBSan, is optimised
+  # as in the plain build, and gets no fuzzer coverage (no fuzzer reaches it). With UBSan's checks
+  # its Eigen expressions are not inlined even at -O3, and rendering then took nine tenths of the
+  # instrumented tests' time (an instrumented ctest run of 990 s; 250 s without). The product
+  # layers, the CLI and the tests themselves keep every sanitizer.
+  set(bench_targets selfview_sim selfview_eval)
   get_property(targets DIRECTORY PROPERTY BUILDSYSTEM_TARGETS)
   foreach(t ${targets})
     get_target_property(type ${t} TYPE)
     if(type MATCHES "^(STATIC_LIBRARY|SHARED_LIBRARY|MODULE_LIBRARY|OBJECT_LIBRARY|EXECUTABLE)$")
       target_compile_options(${t} PRIVATE ${flags})
       target_link_options(${t} PRIVATE ${flags})
-      if(NOT t IN_LIST SELFVIEW_FUZZERS)
+      if(t IN_LIST bench_targets)
+        target_compile_options(${t} PRIVATE -O3 -fno-sanitize=undefined)
+      elseif(NOT t IN_LIST SELFVIEW_FUZZERS)
         target_compile_options(${t} PRIVATE ${cov})
       endif()
     endif()
