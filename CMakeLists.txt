@@ -62,6 +62,14 @@ if(SELFVIEW_ROS)
     LIBRARIES selfview_core selfview_detect selfview_calib selfview_online selfview_v4l2
     CATKIN_DEPENDS roscpp ${SELFVIEW_CATKIN_COMPONENTS}
     DEPENDS EIGEN3 YAML_CPP OpenCV)
+  # ROS's directory-wide definitions (rosconsole's ROS_PACKAGE_NAME, catkin's ROS_BUILD_SHARED_LIBS)
+  # and include directories (the generated messages') are the ROS layer's only: taken off the
+  # directory here, and given to the ROS targets by selfview_ros_target (cmake/ros.cmake). The
+  # layers below it then compile without any ROS header in reach, with the very command line of the
+  # plain build, so that ccache serves a catkin build from a plain one of the same tree.
+  get_directory_property(SELFVIEW_ROS_DEFINITIONS COMPILE_DEFINITIONS)
+  get_directory_property(SELFVIEW_ROS_INCLUDE_DIRS INCLUDE_DIRECTORIES)
+  set_directory_properties(PROPERTIES COMPILE_DEFINITIONS "" INCLUDE_DIRECTORIES "")
   message(STATUS "selfview: building as a catkin package")
 else()
   message(STATUS "selfview: building the ROS-free core only")
@@ -98,16 +106,32 @@ if(SELFVIEW_BUILD_TESTS)
 
 endif()
 
-# selfview_add_library(NAME SOURCES...): a static library of one layer, with
-# the package's include directory and warnings, installed (and, with plain
-# CMake, exported as selfview::NAME) when it is a product layer.
+# The tree's sources and headers by their real paths: a catkin workspace holds the package as a
+# directory of links (scripts/lib.sh), and the compiler is then given the same paths as in the
+# plain build (ccache keys on them).
+get_filename_component(SELFVIEW_INCLUDE_DIR ${CMAKE_CURRENT_SOURCE_DIR}/include REALPATH)
+# selfview_real_paths(OUT FILES...): FILES (relative to the package) by their real paths.
+function(selfview_real_paths out)
+  set(paths "")
+  foreach(f ${ARGN})
+    get_filename_component(p ${f} REALPATH BASE_DIR ${CMAKE_CURRENT_SOURCE_DIR})
+    list(APPEND paths ${p})
+  endforeach()
+  set(${out} ${paths} PARENT_SCOPE)
+endfunction()
+
+# selfview_add_library(NAME SOURCES...): the library of one layer (static in the plain build,
+# shared in catkin's), with the package's include directory and warnings, installed (and, with
+# plain CMake, exported as selfview::NAME) when it is a product layer. No NAME_EXPORTS definition
+# (nothing uses it): a shared layer compiles as its static build does.
 function(selfview_add_library name)
-  add_library(${name} ${ARGN})
+  selfview_real_paths(srcs ${ARGN})
+  add_library(${name} ${srcs})
   target_include_directories(${name} PUBLIC
-    $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+    $<BUILD_INTERFACE:${SELFVIEW_INCLUDE_DIR}>
     $<INSTALL_INTERFACE:include>)
   target_compile_options(${name} PRIVATE ${SELFVIEW_WARNINGS})
-  set_target_properties(${name} PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  set_target_properties(${name} PROPERTIES POSITION_INDEPENDENT_CODE ON DEFINE_SYMBOL "")
 endfunction()
 
 # Product layers, then the test bench, then the programs.

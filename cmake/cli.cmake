@@ -2,13 +2,21 @@
 # (src/cli/cmd_*.cpp, see commands.h). It runs the evaluations, so it links
 # the test bench as well as the product.
 file(GLOB SELFVIEW_CLI_COMMANDS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/cli/cmd_*.cpp)
-add_executable(selfview src/cli/main.cpp ${SELFVIEW_CLI_COMMANDS})
-# --bag (calibrate-camera, track): the rosbag C++ API and cv_bridge, in the catkin build only;
-# the plain build's stand-in refuses --bag, saying so.
+selfview_real_paths(SELFVIEW_CLI_SOURCES src/cli/main.cpp ${SELFVIEW_CLI_COMMANDS})
+add_executable(selfview ${SELFVIEW_CLI_SOURCES})
+# --bag (calibrate-camera, track): the rosbag C++ API and cv_bridge, in the catkin build only,
+# compiled apart (the ROS headers for that file alone); the plain build's stand-in refuses --bag,
+# saying so.
 if(SELFVIEW_ROS)
   find_package(rosbag_storage REQUIRED)
-  target_sources(selfview PRIVATE src/cli/bag_input.cpp)
-  target_include_directories(selfview SYSTEM PRIVATE ${rosbag_storage_INCLUDE_DIRS} ${catkin_INCLUDE_DIRS})
+  add_library(selfview_cli_bag OBJECT src/cli/bag_input.cpp)
+  target_include_directories(selfview_cli_bag PRIVATE ${SELFVIEW_INCLUDE_DIR})
+  target_include_directories(selfview_cli_bag SYSTEM PRIVATE ${rosbag_storage_INCLUDE_DIRS} ${catkin_INCLUDE_DIRS}
+                             ${OpenCV_INCLUDE_DIRS} ${SELFVIEW_ROS_INCLUDE_DIRS})
+  target_compile_definitions(selfview_cli_bag PRIVATE ${SELFVIEW_ROS_DEFINITIONS})
+  target_compile_options(selfview_cli_bag PRIVATE ${SELFVIEW_WARNINGS})
+  target_link_libraries(selfview_cli_bag PRIVATE Eigen3::Eigen)
+  target_sources(selfview PRIVATE $<TARGET_OBJECTS:selfview_cli_bag>)
   target_link_libraries(selfview PRIVATE ${rosbag_storage_LIBRARIES} ${catkin_LIBRARIES})
 else()
   target_sources(selfview PRIVATE src/cli/bag_input_none.cpp)

@@ -17,9 +17,19 @@ endif()
 
 # --- with catkin: conversions, the node and nodelet, rostests ------------------
 if(SELFVIEW_ROS)
-  include_directories(SYSTEM ${catkin_INCLUDE_DIRS})
-  # The node's code (one class for the node and the nodelet).
+  # selfview_ros_target(TARGET [PUBLIC]): ROS's headers and definitions for TARGET (the
+  # directory's were taken off in CMakeLists.txt, so that the layers below compile without them).
+  function(selfview_ros_target t)
+    set(scope PRIVATE)
+    if(ARGN)
+      set(scope ${ARGN})
+    endif()
+    target_include_directories(${t} SYSTEM ${scope} ${catkin_INCLUDE_DIRS} ${SELFVIEW_ROS_INCLUDE_DIRS})
+    target_compile_definitions(${t} ${scope} ${SELFVIEW_ROS_DEFINITIONS})
+  endfunction()
+  # The node's code (one class for the node and the nodelet); what links it gets ROS's headers.
   add_library(selfview_ros nodes/selfview_node.cpp nodes/sources.cpp)
+  selfview_ros_target(selfview_ros PUBLIC)
   target_include_directories(selfview_ros PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/nodes
                              ${CATKIN_DEVEL_PREFIX}/${CATKIN_GLOBAL_INCLUDE_DESTINATION})
   target_link_libraries(selfview_ros PUBLIC selfview_node_parts selfview_online selfview_calib selfview_v4l2
@@ -44,12 +54,14 @@ if(SELFVIEW_ROS)
 
   if(SELFVIEW_BUILD_TESTS)
     selfview_add_gtest(test_tf_direction test/ros/test_tf_direction.cpp)
+    selfview_ros_target(test_tf_direction)
     target_include_directories(test_tf_direction PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/test)
     target_link_libraries(test_tf_direction ${catkin_LIBRARIES})
     # export-urdf through tf2, ost.yaml through camera_calibration_parsers (tests only: the
     # product reads and writes ost.yaml with yaml-cpp, calib/camera_info.h).
     find_package(camera_calibration_parsers REQUIRED)
     selfview_add_gtest(test_ros_files test/ros/test_ros_files.cpp)
+    selfview_ros_target(test_ros_files)
     target_include_directories(test_ros_files PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/test)
     target_include_directories(test_ros_files SYSTEM PRIVATE ${camera_calibration_parsers_INCLUDE_DIRS})
     target_link_libraries(test_ros_files selfview_calib ${camera_calibration_parsers_LIBRARIES} ${catkin_LIBRARIES})
@@ -57,6 +69,7 @@ if(SELFVIEW_ROS)
     # calibrate-camera --bag and track --bag against the same frames as PNG files.
     find_package(rosbag_storage REQUIRED)
     selfview_add_gtest(test_bag_input test/ros/test_bag_input.cpp)
+    selfview_ros_target(test_bag_input)
     target_include_directories(test_bag_input PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/test)
     target_include_directories(test_bag_input SYSTEM PRIVATE ${rosbag_storage_INCLUDE_DIRS})
     target_link_libraries(test_bag_input ${rosbag_storage_LIBRARIES} ${catkin_LIBRARIES} ${OpenCV_LIBS}
@@ -74,6 +87,7 @@ if(SELFVIEW_ROS)
     if(TARGET tests)
       add_dependencies(tests test_node_sim)
     endif()
+    selfview_ros_target(test_node_sim)
     target_include_directories(test_node_sim PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/test)
     target_link_libraries(test_node_sim selfview_node_parts selfview_calib ${catkin_LIBRARIES} GTest::gtest)
     add_dependencies(test_node_sim selfview_node)
@@ -97,6 +111,7 @@ if(SELFVIEW_ROS)
     add_rostest(test/rostest/offline_service.test)
     # The node's v4l2 source (sources.cpp) on the fake device; it shuts ROS down, so a process of its own.
     add_rostest_gtest(test_v4l2_source test/rostest/v4l2_source.test test/rostest/test_v4l2_source.cpp nodes/sources.cpp)
+    selfview_ros_target(test_v4l2_source)
     target_include_directories(test_v4l2_source PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/test ${CMAKE_CURRENT_SOURCE_DIR}/nodes)
     target_link_libraries(test_v4l2_source selfview_node_parts selfview_v4l2 ${catkin_LIBRARIES} GTest::gtest)
     add_rostest(test/rostest/node_data_safety.test)

@@ -5,12 +5,12 @@ set -euo pipefail
 SELFVIEW_ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 # python3 on PATH may be a pyenv shim without ROS's modules: Debian's first.
 export PATH="/usr/bin:/bin:/usr/sbin:/sbin:${PATH}"
-# ccache keys on paths relative to the tree, so clones and worktrees share it.
-# The sanitizer builds make debug line tables (-g1), and for those ccache also
-# hashes the build directory unless told not to (hash_dir): then no other clone
-# hits. cmake/hardening.cmake maps the tree's path out of the line tables
-# (-fdebug-prefix-map), so the objects are the same from any clone.
-export CCACHE_BASEDIR="${CCACHE_BASEDIR:-$SELFVIEW_ROOT}"
+# ccache (when installed, CMakeLists.txt) serves the catkin workspace's build of the
+# layers from the plain build's: the compiler gets the same command line in both
+# (absolute paths: a base directory would make them relative to each build's own
+# directory, which differ). The sanitizer builds make debug line tables (-g1), and for
+# those ccache also hashes the build directory unless told not to (hash_dir);
+# cmake/hardening.cmake maps the tree's path out of the line tables.
 export CCACHE_NOHASHDIR=1
 JOBS=$(nproc 2>/dev/null || echo 2)
 
