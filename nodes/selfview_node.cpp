@@ -246,6 +246,7 @@ SelfViewNode::SelfViewNode(ros::NodeHandle nh, ros::NodeHandle pnh)
   if (hand_eye_path.empty()) fatal("parameter " + pnh_.resolveName("hand_eye_file") + " is required");
   // The loaders name the file and key of any problem.
   camera_file_ = info_url.empty() ? load_camera_file(camera_path) : camera_file_from_url(pnh_, info_url);
+  camera_model_param_ = info_url.empty() ? "camera_file" : "camera_info_url";
   if (!info_url.empty()) ROS_INFO("selfview: camera model from %s", camera_file_.source.c_str());
   gripper_file_ = load_gripper_file(gripper_path);
   hand_eye_ = load_hand_eye_file(hand_eye_path);
@@ -523,10 +524,11 @@ void SelfViewNode::check_camera_info(const calib::CameraInfo& info) {
   const node::CameraInfoComparison c = node::compare_camera_info(info, camera_);
   // A tenth of a pixel: well above a re-fit of the same calibration, well below what moves the tf.
   if (!c.compared || c.max_px > 0.1) {
-    camera_info_check_ = "disagrees with camera_file: " + c.message;
-    ROS_WARN("selfview: the camera's camera_info %s; the node uses camera_file's model", camera_info_check_.c_str());
+    camera_info_check_ = "disagrees with " + camera_model_param_ + ": " + c.message;
+    ROS_WARN("selfview: the camera's camera_info %s; the node uses %s's model", camera_info_check_.c_str(),
+             camera_model_param_.c_str());
   } else {
-    camera_info_check_ = "agrees with camera_file (" + fmt("%.3f px", c.max_px) + ")";
+    camera_info_check_ = "agrees with " + camera_model_param_ + " (" + fmt("%.3f px", c.max_px) + ")";
     ROS_INFO("selfview: the camera's camera_info %s", camera_info_check_.c_str());
   }
 }

@@ -121,6 +121,7 @@ class SelfViewNode {
   // camera_info: the camera's, checked once against the node's model.
   bool camera_info_checked_ = false;
   std::string camera_info_check_;
+  std::string camera_model_param_ = "camera_file";  // the parameter the model came from (or camera_info_url)
   sensor_msgs::CameraInfo camera_info_msg_;  // the node's model, published as ~camera_info
 
   // Statistics over the last frames (diagnostics, benchmark log).

@@ -290,7 +290,7 @@ class CameraChain(unittest.TestCase):
             rospy.sleep(0.3)
             with self.lock:
                 info = [kv.value for s in self.diag if name in s.name for kv in s.values if kv.key == "camera_info"]
-        self.assertTrue(info and info[-1].startswith("agrees"), "camera_info check: %s" % info)
+        self.assertTrue(info and info[-1].startswith("agrees with camera_info_url"), "camera_info check: %s" % info)
 
     def test_1_optical_frame(self):
         self.check_chain("selfview_chain", False)
