@@ -116,12 +116,9 @@ if(SELFVIEW_ROS)
     target_link_libraries(test_v4l2_source selfview_node_parts selfview_v4l2 ${catkin_LIBRARIES} GTest::gtest)
     add_rostest(test/rostest/node_data_safety.test)
     add_rostest(test/rostest/node_fuzz.test)
-    if(SELFVIEW_SANITIZE)
-      # ASan+UBSan keep about 27 of the camera's 30 frames a second (measured on two busy cores).
-      add_rostest(test/rostest/node_step_drift.test ARGS min_tf_rate:=20)
-    else()
-      add_rostest(test/rostest/node_step_drift.test)
-    endif()
+    # Its rate floor (20 frames/s) holds in the sanitizer builds too: ASan+UBSan keep about 27 of the
+    # camera's 30 frames a second (measured on two busy cores).
+    add_rostest(test/rostest/node_step_drift.test)
     # The services and dynamic_reconfigure called at 50 Hz each while the camera runs (scripts/test --tsan
     # runs it under TSan). An instrumented node renders and measures several times slower: in the
     # sanitizer builds the tf rate floor is what it still keeps up, and the calls get longer to answer.

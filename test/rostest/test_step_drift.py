@@ -2,7 +2,9 @@
 """Step drift (test/rostest/step_drift_timeline.yaml): a sudden 2 deg slip and a sudden 1.5 deg slip back
 about another axis. Within 1 s of each step the tf gripper -> camera_optical_frame is back within 0.05 mm and
 0.02 deg of the truth (the camera_optical_frame_truth tf of the same stamp) and stays there until the next
-step; outside the 0.5 s after each step the node sends >= 29 tf/s (~min_tf_rate: lower in the sanitizer builds)."""
+step. Outside the 0.5 s after each step every frame the camera gives gets its tf (>= 97 % of the frames,
+~min_tf_fraction), and the camera runs at >= 20 frames/s (~min_tf_rate, a floor for busy machines: the simulated
+camera renders on the node's own cores, so its rate is the machine's, while the share is the node's)."""
 import sys
 import threading
 import time
@@ -29,7 +31,8 @@ BACK_WITHIN_S, TRANSIENT_S = 1.0, 0.5
 class StepDrift(unittest.TestCase):
     def test_step_drift(self):
         rospy.init_node("test_step_drift")
-        min_rate = float(rospy.get_param("~min_tf_rate", 29.0))  # lower in the sanitizer builds
+        min_rate = float(rospy.get_param("~min_tf_rate", 20.0))
+        min_fraction = float(rospy.get_param("~min_tf_fraction", 0.97))
         est, tru, lock = {}, {}, threading.Lock()
 
         def on_tf(m):
@@ -71,11 +74,14 @@ class StepDrift(unittest.TestCase):
                   (a + BACK_WITHIN_S, b, len(window), worst_mm, worst_deg))
             self.assertLess(worst_mm, TOL_MM, "[%.1f, %.1f) s" % (a + BACK_WITHIN_S, b))
             self.assertLess(worst_deg, TOL_DEG, "[%.1f, %.1f) s" % (a + BACK_WITHIN_S, b))
-            # The rate outside the transient after the change (and the start-up second).
+            # Outside the transient after the change (and the start-up second): the share of the camera's
+            # frames (a truth tf each) that got a tf, and the rate.
             lo = a + (BACK_WITHIN_S if a == 0.0 else TRANSIENT_S)
             n = sum(1 for e in errors if lo <= e[0] < b)
+            frames = sum(1 for ns in tru_s if lo <= rel(ns) < b)
             rate = n / (b - lo)
-            print("[step_drift] [%.1f, %.1f) s: %.1f tf/s" % (lo, b, rate))
+            print("[step_drift] [%.1f, %.1f) s: %d tf of %d frames, %.1f tf/s" % (lo, b, n, frames, rate))
+            self.assertGreaterEqual(n, min_fraction * frames, "frames without a tf in [%.1f, %.1f) s" % (lo, b))
             self.assertGreaterEqual(rate, min_rate, "tf rate in [%.1f, %.1f) s" % (lo, b))
 
 
