@@ -65,8 +65,8 @@ if(SELFVIEW_ROS)
   # ROS's directory-wide definitions (rosconsole's ROS_PACKAGE_NAME, catkin's ROS_BUILD_SHARED_LIBS)
   # and include directories (the generated messages') are the ROS layer's only: taken off the
   # directory here, and given to the ROS targets by selfview_ros_target (cmake/ros.cmake). The
-  # layers below it then compile without any ROS header in reach, with the very command line of the
-  # plain build, so that ccache serves a catkin build from a plain one of the same tree.
+  # layers below it then compile with the very command line of the plain build (no ROS include
+  # directory or definition), so that ccache serves a catkin build from a plain one of the same tree.
   get_directory_property(SELFVIEW_ROS_DEFINITIONS COMPILE_DEFINITIONS)
   get_directory_property(SELFVIEW_ROS_INCLUDE_DIRS INCLUDE_DIRECTORIES)
   set_directory_properties(PROPERTIES COMPILE_DEFINITIONS "" INCLUDE_DIRECTORIES "")
