@@ -116,7 +116,7 @@ if(SELFVIEW_ROS)
     target_link_libraries(test_v4l2_source selfview_node_parts selfview_v4l2 ${catkin_LIBRARIES} GTest::gtest)
     add_rostest(test/rostest/node_data_safety.test)
     add_rostest(test/rostest/node_fuzz.test)
-    # Its rate floor (20 frames/s) holds in the sanitizer builds too: ASan+UBSan keep about 27 of the
+    # Its tf rate floor (20/s) holds in the sanitizer builds too: ASan+UBSan keep about 27 of the
     # camera's 30 frames a second (measured on two busy cores).
     add_rostest(test/rostest/node_step_drift.test)
     # The services and dynamic_reconfigure called at 50 Hz each while the camera runs (scripts/test --tsan

@@ -3,8 +3,8 @@
 about another axis. Within 1 s of each step the tf gripper -> camera_optical_frame is back within 0.05 mm and
 0.02 deg of the truth (the camera_optical_frame_truth tf of the same stamp) and stays there until the next
 step. Outside the 0.5 s after each step every frame the camera gives gets its tf (>= 97 % of the frames,
-~min_tf_fraction), and the camera runs at >= 20 frames/s (~min_tf_rate, a floor for busy machines: the simulated
-camera renders on the node's own cores, so its rate is the machine's, while the share is the node's)."""
+~min_tf_fraction), and the node sends >= 20 tf/s (~min_tf_rate, a floor for busy machines: the simulated camera
+renders on the node's own thread, so the rate is partly the machine's, while the share is the node's)."""
 import sys
 import threading
 import time
