@@ -13,6 +13,7 @@ import shutil
 import subprocess
 import tempfile
 import unittest
+from unittest import mock
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
@@ -88,8 +89,11 @@ class RemovingADeclaration(CopyTest):
         _, mapping, _, _ = check_deps.read_declarations(self.tmp)
         keys = re.findall(r"<([a-z_]*depend)>([^<]+)</\1>", check_deps.strip_xml_comments(self.package_xml))
         self.assertGreater(len(keys), 30)
+        # What the code uses does not depend on package.xml (collect reads the code, launch files and
+        # dpkg), so one collection serves every removal; the verdict is computed afresh for each.
+        collected = check_deps.collect(self.tmp, DPKG)
         for tag, key in keys:
-            with self.subTest(key=key):
+            with self.subTest(key=key), mock.patch.object(check_deps, "collect", lambda root, dpkg: collected):
                 self.write("package.xml", re.sub(rf"\n\s*<{tag}>{re.escape(key)}</{tag}>", "", self.package_xml))
                 errors = self.run_check()
                 named = [e for e in errors for m in re.finditer(r"\(rosdep key ([^)]*) in scripts/rosdep\.yaml\)", e)
@@ -215,6 +219,9 @@ class InstallList(CopyTest):
 
 if __name__ == "__main__":
     result = unittest.main(verbosity=2, exit=False).result
-    bad = len(result.failures) + len(result.errors) + len(result.unexpectedSuccesses)
-    print(f"test_check_deps: {result.testsRun - bad} passed, {bad} failed")
+    # A failed subtest or class fixture is one entry each: count the tests they belong to.
+    bad_ids = {getattr(t, "test_case", t).id() for t, _ in result.failures + result.errors}
+    bad_ids |= {t.id() for t in result.unexpectedSuccesses}
+    bad = len(bad_ids)
+    print(f"test_check_deps: {max(result.testsRun - bad, 0)} passed, {bad} failed")
     raise SystemExit(1 if bad or not result.testsRun else 0)
