@@ -5,6 +5,7 @@
 # the sweep): its linearisation error then exceeds the corner noise's share;
 # update below 0.9x, recalibrate beyond 1.1x of it, expressed as eq 14's delta and d.
 version: 1
+corner_gamma: 1
 estimate_jaw_opening: false
 filter: false
 filter_time_constant_s: 2

@@ -541,7 +541,8 @@ void SelfViewNode::offline_frame(const SourceFrame& f) {
   std::string why;
   online::PccImageCalibration pcc;
   try {
-    pcc = online::calibrate_pcc_image(camera_, plate_, points_, gripper_file_.fingers, f.grey, calibrator_->estimate());
+    pcc = online::calibrate_pcc_image(camera_, plate_, points_, gripper_file_.fingers, f.grey, calibrator_->estimate(),
+                                      calibrator_->options().corners);
     why = node::pcc_refusal(pcc, calibrator_->reference(), pcc_gate_);
   } catch (const std::exception& e) {
     why = std::string("PCC solve failed: ") + e.what();

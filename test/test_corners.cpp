@@ -136,6 +136,61 @@ TEST(Corners, ADefocusedCameraKeepsItsCorners) {
   }
 }
 
+// A camera that encodes with gamma 2.2 (and auto-exposure) makes a blurred edge's step asymmetric:
+// fitted as linear, each edge moves towards its dark side and the corners with it. Told the gamma
+// (CornerOptions::gamma), the step fit works in linear light. On two scenarios (cameras, grippers,
+// plates), the mean error of each corner (its bias) over seeded on-line frames from the true pose.
+TEST(Corners, AGammaEncodingCameraIsFittedInLinearLight) {
+  for (const std::string name : {"paper", "baxter_c920"}) {
+    Scenario s = load_scenario(std::string(SELFVIEW_SOURCE_DIR) + "/config/scenarios/" + name + ".yaml");
+    s.imaging.gamma = 2.2;
+    s.imaging.auto_exposure_grey = 100.0;
+    const SelfViewSimulator sim(s);
+    CornerOptions linear, told;
+    told.gamma = 2.2;
+    std::mt19937_64 rng(41);
+    struct Bias {
+      std::vector<Eigen::Vector2d> sum;
+      std::vector<int> n;
+      Errors e;
+      double worst_bias() const {
+        double w = 0.0;
+        for (size_t k = 0; k < sum.size(); ++k)
+          if (n[k] >= 4) w = std::max(w, (sum[k] / n[k]).norm());
+        return w;
+      }
+    } as_linear{std::vector<Eigen::Vector2d>(s.gripper_points.size(), Eigen::Vector2d::Zero()),
+                std::vector<int>(s.gripper_points.size(), 0), {}},
+        as_told = as_linear;
+    for (int i = 0; i < 10; ++i) {
+      const Shot shot = sim.online_shot(rng(), sim.draw_disturbance(size_t(i) % s.cases.size(), rng));
+      const Frame f = sim.render(shot);
+      const auto models = corner_models(s, shot.cam_from_gripper);
+      for (auto* b : {&as_linear, &as_told}) {
+        const auto obs = extract_corners(f.image, s.camera, models, shot.cam_from_gripper, b == &as_told ? told : linear);
+        for (size_t k = 0; k < obs.size(); ++k) {
+          b->e.add(obs[k], f.truth.corners[k]);
+          if (obs[k].visible && f.truth.corners[k].visible) b->sum[k] += obs[k].px - f.truth.corners[k].px, ++b->n[k];
+        }
+      }
+    }
+    std::printf("%s, gamma 2.2 + AE: fitted as linear rms %.3f px, worst corner bias %.3f px (%d found); "
+                "told the gamma rms %.3f px, worst corner bias %.3f px (%d found)\n",
+                name.c_str(), as_linear.e.rms(), as_linear.worst_bias(), as_linear.e.n, as_told.e.rms(),
+                as_told.worst_bias(), as_told.e.n);
+    EXPECT_EQ(as_told.e.false_visible, 0) << name;
+    EXPECT_GE(as_told.e.n, as_linear.e.n - 2) << name;
+    EXPECT_LT(as_told.worst_bias(), 0.5 * as_linear.worst_bias()) << name;
+    EXPECT_LT(as_told.e.rms(), as_linear.e.rms()) << name;
+  }
+  CornerOptions bad;
+  bad.gamma = 0.0;
+  const auto models = corner_models(paper(), paper().mount.cam_from_gripper());
+  EXPECT_THROW(extract_corners(cv::Mat(576, 768, CV_8U, cv::Scalar(0)), paper().camera, models,
+                               paper().mount.cam_from_gripper(), bad),
+               std::invalid_argument);
+}
+
 TEST(Corners, PredictedUncertaintyFollowsTheEvidence) {
   // CornerQuality::std_px comes from the two edge fits' scatter. It must
   // grow when the evidence gets worse (the same frames with 2.5x the read

@@ -327,6 +327,7 @@ TEST(OnlineCalibrator, OptionsFileRoundTripAndErrors) {
   o.recalibrate_limit_mm = 2.5;
   o.update_method = online::UpdateMethod::kFirstOrder;
   o.filter = true;
+  o.corners.gamma = 2.2;
   const std::string dir = ::testing::TempDir();
   const std::string good = dir + "/online_ok.yaml", unknown = dir + "/online_unknown.yaml";
   write_file_atomic(good, online::online_options_yaml(o, "test"));
@@ -334,6 +335,14 @@ TEST(OnlineCalibrator, OptionsFileRoundTripAndErrors) {
   EXPECT_DOUBLE_EQ(back.update_limit_mm, 1.25);
   EXPECT_EQ(back.update_method, online::UpdateMethod::kFirstOrder);
   EXPECT_TRUE(back.filter);
+  EXPECT_DOUBLE_EQ(back.corners.gamma, 2.2);
+  write_file_atomic(unknown, "version: 1\ncorner_gamma: 0\n");
+  try {
+    online::load_online_options(unknown);
+    FAIL();
+  } catch (const FileError& e) {
+    EXPECT_NE(std::string(e.what()).find("corner_gamma"), std::string::npos) << e.what();
+  }
   write_file_atomic(unknown, "version: 1\nupdate_limit_cm: 3\n");
   try {
     online::load_online_options(unknown);

@@ -142,6 +142,7 @@ HandEyeOptions hand_eye_options(const Scenario& s) {
   HandEyeOptions o;
   if (s.pcc_corner_cov_scale) o.corner_cov_scale = *s.pcc_corner_cov_scale;
   if (s.disc_focal_excess_variance) o.focal_excess_variance = *s.disc_focal_excess_variance;
+  o.corners.gamma = s.imaging.gamma;
   return o;
 }
 

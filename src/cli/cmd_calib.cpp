@@ -176,6 +176,7 @@ struct HandEyeArgs {
   std::string camera, plate, gripper, image, out, json_out, debug_image, method = "joint";
   bool single_image = false;
   double corner_sigma = 0.0;
+  double gamma = 1.0;
 };
 
 cv::Mat debug_image(const cv::Mat& grey, const calib::HandEyeResult& r, const calib::HandEyeEstimate& e) {
@@ -208,6 +209,7 @@ void run_calibrate_hand_eye(const HandEyeArgs& a) {
   calib::HandEyeOptions opt;
   opt.single_image = a.single_image;
   opt.corner_sigma_px = a.corner_sigma;
+  opt.corners.gamma = a.gamma;
   if (cf.covariance) opt.camera_covariance = *cf.covariance;
   const calib::HandEyeResult r = calib::calibrate_hand_eye(grey, cf.camera, pattern, gf, opt);
   const calib::HandEyeEstimate& e = a.method == "joint" ? r.joint : r.sequential;
@@ -314,6 +316,9 @@ SELFVIEW_CLI_COMMAND(calibrate_hand_eye) {
   c->add_option("--corner-sigma-px", a->corner_sigma,
                 "one fingertip corner noise per coordinate, pixels, for every corner (default: each corner's own "
                 "covariance from the extractor, scaled as measured; see kPccCornerCovScale)")
+      ->check(CLI::PositiveNumber);
+  c->add_option("--gamma", a->gamma,
+                "the camera's encoding gamma (pixel = 255 (linear / 255)^(1 / gamma)); 1: linear (default)")
       ->check(CLI::PositiveNumber);
   c->callback([a] { run_calibrate_hand_eye(*a); });
 }

@@ -214,9 +214,11 @@ Attempt attempt(const cv::Mat& img, const CameraModel& cam, const Eigen::Vector2
   return at;
 }
 
-void check_image(const cv::Mat& gray) {
+void check_inputs(const cv::Mat& gray, const CornerOptions& o) {
   if (gray.empty()) throw std::invalid_argument("corners: empty image");
   if (gray.type() != CV_8UC1) throw std::invalid_argument("corners: expected an 8-bit grey image");
+  if (!(o.gamma > 0.0 && std::isfinite(o.gamma)))
+    throw std::invalid_argument("corners: gamma must be positive, got " + std::to_string(o.gamma));
 }
 
 bool predict(const CameraModel& cam, const CornerModel& m, const Eigen::Isometry3d& T, Eigen::Vector2d* c,
@@ -356,7 +358,7 @@ std::vector<CornerObservation> extract_corners(const cv::Mat& gray, const Camera
                                                const std::vector<CornerModel>& models,
                                                const Eigen::Isometry3d& cam_from_gripper,
                                                const CornerOptions& options) {
-  check_image(gray);
+  check_inputs(gray, options);
   std::vector<CornerObservation> out;
   out.reserve(models.size());
   for (const CornerModel& m : models) out.push_back(observe(gray, cam, m, cam_from_gripper, options));

@@ -15,13 +15,13 @@ namespace selfview::detect {
 
 using corner_detail::Attempt;
 using corner_detail::attempt;
-using corner_detail::check_image;
+using corner_detail::check_inputs;
 using corner_detail::predict;
 
 std::vector<CornerObservation> acquire_corners(const cv::Mat& gray, const CameraModel& cam,
                                                const std::vector<CornerModel>& models,
                                                const Eigen::Isometry3d& nominal, const CornerOptions& options) {
-  check_image(gray);
+  check_inputs(gray, options);
   // Corner candidates all over the image; a low quality level, since the
   // crisp corners of an object can dwarf the fingertips' response.
   std::vector<cv::Point2f> raw;

@@ -99,6 +99,19 @@ bool fit_step(const float* prof, int k0, int k1, double c0, double w0, double ma
   return true;
 }
 
+/// 255 (k / 255)^gamma for each 8-bit value k: the pixel in linear light, up
+/// to the black level and gain (which the step fit's A and H absorb). Kept
+/// per thread for the last gamma asked for.
+const float* linearising_table(double gamma) {
+  thread_local double table_gamma = 0.0;
+  thread_local float table[256];
+  if (gamma != table_gamma) {
+    for (int k = 0; k < 256; ++k) table[k] = float(255.0 * std::pow(k / 255.0, gamma));
+    table_gamma = gamma;
+  }
+  return table;
+}
+
 }  // namespace
 
 std::vector<Peak> scan_runs(const cv::Mat& img, const CameraModel& cam, const Eigen::Vector2d& centre,
@@ -117,7 +130,8 @@ std::vector<Peak> scan_runs(const cv::Mat& img, const CameraModel& cam, const Ei
   const int f0 = int(std::ceil(flank_inner / cn)), f1 = std::max(f0, int(std::floor(flank_outer / cn)));
   const int reach = std::max(f1, half_fit) + 1;
   std::vector<Peak> peaks;
-  std::vector<float> prof, grad;
+  const float* linear = o.gamma != 1.0 ? linearising_table(o.gamma) : nullptr;
+  std::vector<float> prof, grad, lin;
   std::vector<int> cands;
   int line = 0, last_run = std::numeric_limits<int>::min();
   const int run_len = columns ? img.rows : img.cols, across = columns ? img.cols : img.rows;
@@ -178,7 +192,13 @@ std::vector<Peak> scan_runs(const cv::Mat& img, const CameraModel& cam, const Ei
     const double c0 = i + (den < 0.0 ? 0.5 * (gm - gp) / den : 0.0);
     const int k0 = std::max(0, i - half_fit), k1 = std::min(ns - 1, i + half_fit);
     double c, w;
-    if (!fit_step(prof.data(), k0, k1, c0, 0.8 * blur_scale / cn, blur_scale, &c, &w)) continue;
+    const float* fitted = prof.data();
+    if (linear) {
+      lin.resize(prof.size());
+      for (int k = k0; k <= k1; ++k) lin[size_t(k)] = linear[int(prof[size_t(k)])];
+      fitted = lin.data();
+    }
+    if (!fit_step(fitted, k0, k1, c0, 0.8 * blur_scale / cn, blur_scale, &c, &w)) continue;
     const double tau_c = k_first + c - p_run;
     const Eigen::Vector2d q = p + tau_c * (columns ? Eigen::Vector2d::UnitY() : Eigen::Vector2d::UnitX());
     peaks.push_back({line, {s + lambda, to_ideal(cam, q), double(g) / cn}, tau_c * sn, w * cn});

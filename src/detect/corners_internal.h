@@ -183,8 +183,8 @@ struct Attempt {
 Attempt attempt(const cv::Mat& img, const CameraModel& cam, const Eigen::Vector2d& centre,
                 const Eigen::Vector2d dir[2], const double len_px[2], const std::optional<Eigen::Vector2d>& side,
                 double radius, const CornerOptions& o);
-/// Throws std::invalid_argument unless an 8-bit grey image.
-void check_image(const cv::Mat& gray);
+/// Throws std::invalid_argument unless an 8-bit grey image and a positive, finite gamma.
+void check_inputs(const cv::Mat& gray, const CornerOptions& o);
 /// Predicted image directions and lengths of a model's edges.
 bool predict(const CameraModel& cam, const CornerModel& m, const Eigen::Isometry3d& T, Eigen::Vector2d* c,
              Eigen::Vector2d dir[2], double len_px[2], std::optional<Eigen::Vector2d>* side,

@@ -179,8 +179,10 @@ CornerStats run(const Scenario& s, const std::string& label, bool online, Predic
     const Eigen::Isometry3d p = pred == Prediction::kTrue ? shot.cam_from_gripper : nominal;
     const auto models = corner_models(s, p);
     const auto true_models = pred == Prediction::kTrue ? models : corner_models(s, shot.cam_from_gripper);
-    const auto obs = pred == Prediction::kAcquire ? acquire_corners(f.image, s.camera, models, p)
-                                                  : extract_corners(f.image, s.camera, models, p);
+    CornerOptions co;
+    co.gamma = s.imaging.gamma;  // the camera's, as a user sets it (corner_gamma, calibrate-hand-eye --gamma)
+    const auto obs = pred == Prediction::kAcquire ? acquire_corners(f.image, s.camera, models, p, co)
+                                                  : extract_corners(f.image, s.camera, models, p, co);
     ++st.frames;
     for (size_t k = 0; k < obs.size(); ++k) {
       const sim::CornerTruth& t = f.truth.corners[k];

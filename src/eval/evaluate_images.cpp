@@ -90,8 +90,9 @@ std::vector<ImageMethod> image_methods(const Scenario& s) {
   return out;
 }
 
-OnlineOptions options_for(const ImageMethod& m, double sigma_px) {
+OnlineOptions options_for(const ImageMethod& m, double sigma_px, double gamma) {
   OnlineOptions o;
+  o.corners.gamma = gamma;
   o.update_method = m.update;
   o.sigma_px = sigma_px;
   o.filter = m.filtered;
@@ -183,7 +184,9 @@ ImageEvaluation evaluate_images(const Scenario& scenario, const ImageEvaluationO
       const auto models = detect::corner_models(s.gripper_points, s.fingers, reference);
       for (int k = 0; k < ev.filter_frames; ++k) {
         const sim::Frame f = sim.render(sim.online_shot(rng(), d));
-        auto obs = extract_or_acquire(f.image, s.camera, models, reference, OnlineOptions{});
+        OnlineOptions eo;
+        eo.corners.gamma = s.imaging.gamma;
+        auto obs = extract_or_acquire(f.image, s.camera, models, reference, eo);
         for (size_t i = 0; i < obs.size(); ++i) {
           visible += f.truth.corners[i].visible;
           if (obs[i].visible && f.truth.corners[i].visible) {
@@ -206,7 +209,7 @@ ImageEvaluation evaluate_images(const Scenario& scenario, const ImageEvaluationO
 
       for (const ImageMethod& m : methods) {
         // Only the method's point set is offered to the calibrator.
-        OnlineCalibrator cal(s.camera, s.gripper_points, s.fingers, reference, options_for(m, s.corner_sigma_px));
+        OnlineCalibrator cal(s.camera, s.gripper_points, s.fingers, reference, options_for(m, s.corner_sigma_px, s.imaging.gamma));
         OnlineResult res;
         const int frames = m.filtered ? ev.filter_frames : 1;
         for (int k = 0; k < frames; ++k) {

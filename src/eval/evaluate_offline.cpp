@@ -242,6 +242,7 @@ OfflineEvaluation evaluate_offline(const Scenario& s, const OfflineEvaluationOpt
         continue;
       }
       HandEyeOptions ho;
+      ho.corners.gamma = s.imaging.gamma;
       ho.corner_sigma_px = options.corner_sigma_px;
       ho.corner_cov_scale = options.corner_cov_scale;
       ho.corner_bias_px = options.corner_bias_px;

@@ -64,6 +64,8 @@ void OnlineOptions::validate() const {
   if (!std::isfinite(sigma_px)) bad("sigma_px must be finite");
   nonneg(side_line_floor_px, "side_line_floor_px");
   if (!(max_side_line_residual_px > 0.0)) bad("max_side_line_residual_px must be > 0");
+  if (!(std::isfinite(corners.gamma) && corners.gamma > 0.0))
+    bad("corner_gamma must be finite and > 0, got " + std::to_string(corners.gamma));
 }
 
 namespace {

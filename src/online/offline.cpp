@@ -25,7 +25,8 @@ detect::PlatePattern pattern_of(const Plate& plate) {
 
 PccImageCalibration calibrate_pcc_image(const CameraModel& cam, const Plate& plate,
                                         const std::vector<GripperPoint>& points, const Fingers& fingers,
-                                        const cv::Mat& image, const Eigen::Isometry3d& nominal) {
+                                        const cv::Mat& image, const Eigen::Isometry3d& nominal,
+                                        const detect::CornerOptions& corner_options) {
   PccImageCalibration out;
   const detect::PlateDetection det = detect::detect_plate(image, pattern_of(plate), {}, &cam);
   if (!det.ok()) {
@@ -48,7 +49,7 @@ PccImageCalibration calibrate_pcc_image(const CameraModel& cam, const Plate& pla
   out.cam_from_plate = plate_facing_away(plate_pose.cam_from_model);
 
   const auto models = detect::corner_models(points, fingers, nominal);
-  const auto obs = detect::extract_corners(image, cam, models, nominal);
+  const auto obs = detect::extract_corners(image, cam, models, nominal, corner_options);
   std::vector<Eigen::Vector3d> g;
   std::vector<Eigen::Vector2d> cpx;
   for (size_t i = 0; i < obs.size(); ++i)

@@ -53,6 +53,9 @@ const std::map<std::string, Field>& fields() {
       {"use_side_lines", field(&OnlineOptions::use_side_lines)},
       {"side_line_floor_px", field(&OnlineOptions::side_line_floor_px)},
       {"max_side_line_residual_px", field(&OnlineOptions::max_side_line_residual_px)},
+      {"corner_gamma",
+       {[](const YAML::Node& n, OnlineOptions& o) { o.corners.gamma = n.as<double>(); },
+        [](YAML::Emitter& e, const OnlineOptions& o) { e << o.corners.gamma; }}},
   };
   return f;
 }

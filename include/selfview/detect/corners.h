@@ -77,6 +77,13 @@ struct CornerOptions {
   /// is free of the centroid's pixel-phase bias, which does not average out
   /// along an edge aligned with the pixel grid (the fingertips' front edges).
   bool step_fit = true;
+  /// The camera's encoding gamma: a pixel is 255 (linear / 255)^(1 / gamma)
+  /// (scenario.h ImagingModel::gamma); 1 = linear. The step fit models a
+  /// blurred step in linear light, so it fits the pixels mapped back through
+  /// this curve: fitted to gamma-encoded pixels, the step's asymmetric
+  /// shoulders pull the crossing towards the dark side. The gradient tests
+  /// (min_gradient, max_flank_ratio) stay on the pixels as they are.
+  double gamma = 1.0;
   /// A corner whose predicted standard deviation (CornerQuality::std_px)
   /// exceeds this is not reported: the evidence is too thin to be honest.
   double max_std_px = 0.15;

@@ -17,6 +17,7 @@
 
 #include "selfview/calib/hand_eye.h"
 #include "selfview/camera.h"
+#include "selfview/detect/corners.h"
 #include "selfview/scenario.h"
 
 namespace selfview::online {
@@ -33,10 +34,12 @@ struct PccImageCalibration {
 };
 
 /// Off-line PCC calibration from one image; `nominal_cam_from_gripper` only
-/// predicts where to look for the corners (the designed mount).
+/// predicts where to look for the corners (the designed mount);
+/// `corner_options` are the extractor's (the camera's gamma among them).
 PccImageCalibration calibrate_pcc_image(const CameraModel& cam, const Plate& plate,
                                         const std::vector<GripperPoint>& points, const Fingers& fingers,
-                                        const cv::Mat& pcc_image, const Eigen::Isometry3d& nominal_cam_from_gripper);
+                                        const cv::Mat& pcc_image, const Eigen::Isometry3d& nominal_cam_from_gripper,
+                                        const detect::CornerOptions& corner_options = {});
 
 /// The same through the off-line calibration (calib/hand_eye.h,
 /// calibrate_hand_eye: plate pose and PCC in one joint Ceres problem); its
