@@ -33,11 +33,13 @@ class ResultsDoc(unittest.TestCase):
             shutil.copytree(os.path.join(ROOT, "docs/results"), os.path.join(tmp, "docs/results"))
             self.assertEqual(check(tmp).returncode, 0)
             readme = os.path.join(tmp, "README.md")
-            lines = open(readme).read().split("\n")
+            with open(readme) as f:
+                lines = f.read().split("\n")
             rows = [i for i, ln in enumerate(lines) if ln.startswith("| ") and not ln.startswith("| figure")]
             self.assertTrue(rows, "README.md has no results table")
             lines[rows[0]] = lines[rows[0]].replace(" | ", " | 9", 1)
-            open(readme, "w").write("\n".join(lines))
+            with open(readme, "w") as f:
+                f.write("\n".join(lines))
             r = check(tmp)
             self.assertNotEqual(r.returncode, 0, r.stdout)
             self.assertIn("README.md", r.stdout)
