@@ -112,6 +112,31 @@ const float* linearising_table(double gamma) {
   return table;
 }
 
+/// The pixel noise's standard deviation near `centre`, from the pixels within
+/// `half` of it (clipped to the image): Immerkaer's mask (1 -2 1; -2 4 -2;
+/// 1 -2 1), the difference of two Laplacians, is blind to constant and linear
+/// grey, and its response to white noise has a standard deviation of 6 sigma;
+/// its median magnitude (0.674 of that for Gaussian noise) is not moved by the
+/// few pixels on an edge or a corner. J. Immerkaer, "Fast noise variance
+/// estimation", CVIU 64(2), 1996 (there, the mean magnitude over the image).
+double patch_noise_grey(const cv::Mat& img, const Eigen::Vector2d& centre, int half) {
+  const int cx = int(std::lround(centre.x())), cy = int(std::lround(centre.y()));
+  const int x0 = std::max(1, cx - half), x1 = std::min(img.cols - 2, cx + half);
+  const int y0 = std::max(1, cy - half), y1 = std::min(img.rows - 2, cy + half);
+  if (x1 < x0 || y1 < y0) return 0.0;
+  thread_local std::vector<int> resp;
+  resp.clear();
+  for (int y = y0; y <= y1; ++y) {
+    const std::uint8_t *a = img.ptr<std::uint8_t>(y - 1), *b = img.ptr<std::uint8_t>(y), *c = img.ptr<std::uint8_t>(y + 1);
+    for (int x = x0; x <= x1; ++x) {
+      const int r = (a[x - 1] + a[x + 1] + c[x - 1] + c[x + 1]) - 2 * (a[x] + c[x] + b[x - 1] + b[x + 1]) + 4 * b[x];
+      resp.push_back(std::abs(r));
+    }
+  }
+  std::nth_element(resp.begin(), resp.begin() + resp.size() / 2, resp.end());
+  return resp[resp.size() / 2] / (0.6745 * 6.0);
+}
+
 }  // namespace
 
 std::vector<Peak> scan_runs(const cv::Mat& img, const CameraModel& cam, const Eigen::Vector2d& centre,
@@ -132,6 +157,10 @@ std::vector<Peak> scan_runs(const cv::Mat& img, const CameraModel& cam, const Ei
   std::vector<Peak> peaks;
   const float* linear = o.gamma != 1.0 ? linearising_table(o.gamma) : nullptr;
   std::vector<float> prof, grad, lin;
+  // What the gradient tests take as noise: flank_noise_sigmas standard
+  // deviations of a central difference ((p[i+1] - p[i-1]) / 2: sigma / sqrt 2).
+  const float floor_g =
+      o.flank_noise_sigmas > 0.0 ? float(o.flank_noise_sigmas * patch_noise_grey(img, centre, 12) / std::sqrt(2.0)) : 0.0f;
   std::vector<int> cands;
   int line = 0, last_run = std::numeric_limits<int>::min();
   const int run_len = columns ? img.rows : img.cols, across = columns ? img.cols : img.rows;
@@ -171,10 +200,10 @@ std::vector<Peak> scan_runs(const cv::Mat& img, const CameraModel& cam, const Ei
       const float g = grad[size_t(i)];
       if (tau < tlo || tau > thi || g < o.min_gradient * cn || g < grad[size_t(i - 1)] || g <= grad[size_t(i + 1)])
         continue;
+      const float flank_max = std::max(float(o.max_flank_ratio) * g, floor_g);
       bool clean = true;
       for (int j = f0; j <= f1 && clean; ++j)
-        clean = (i - j < 1 || grad[size_t(i - j)] < o.max_flank_ratio * g) &&
-                (i + j > ns - 2 || grad[size_t(i + j)] < o.max_flank_ratio * g);
+        clean = (i - j < 1 || grad[size_t(i - j)] < flank_max) && (i + j > ns - 2 || grad[size_t(i + j)] < flank_max);
       if (clean) cands.push_back(i);
     }
     int best = -1;
