@@ -157,10 +157,15 @@ std::vector<Peak> scan_runs(const cv::Mat& img, const CameraModel& cam, const Ei
   std::vector<Peak> peaks;
   const float* linear = o.gamma != 1.0 ? linearising_table(o.gamma) : nullptr;
   std::vector<float> prof, grad, lin;
-  // What the gradient tests take as noise: flank_noise_sigmas standard
+  // What the flank test takes as noise: flank_noise_sigmas standard
   // deviations of a central difference ((p[i+1] - p[i-1]) / 2: sigma / sqrt 2).
-  const float floor_g =
-      o.flank_noise_sigmas > 0.0 ? float(o.flank_noise_sigmas * patch_noise_grey(img, centre, 12) / std::sqrt(2.0)) : 0.0f;
+  // Measured when a flank first fails the ratio test (on a clean, quiet image
+  // none does, and nothing is spent on it); negative until then.
+  float floor_g = o.flank_noise_sigmas > 0.0 ? -1.0f : 0.0f;
+  const auto noise_floor = [&] {
+    if (floor_g < 0.0f) floor_g = float(o.flank_noise_sigmas * patch_noise_grey(img, centre, 12) / std::sqrt(2.0));
+    return floor_g;
+  };
   std::vector<int> cands;
   int line = 0, last_run = std::numeric_limits<int>::min();
   const int run_len = columns ? img.rows : img.cols, across = columns ? img.cols : img.rows;
@@ -200,10 +205,11 @@ std::vector<Peak> scan_runs(const cv::Mat& img, const CameraModel& cam, const Ei
       const float g = grad[size_t(i)];
       if (tau < tlo || tau > thi || g < o.min_gradient * cn || g < grad[size_t(i - 1)] || g <= grad[size_t(i + 1)])
         continue;
-      const float flank_max = std::max(float(o.max_flank_ratio) * g, floor_g);
+      const float by_ratio = float(o.max_flank_ratio) * g;
       bool clean = true;
       for (int j = f0; j <= f1 && clean; ++j)
-        clean = (i - j < 1 || grad[size_t(i - j)] < flank_max) && (i + j > ns - 2 || grad[size_t(i + j)] < flank_max);
+        for (const int k : {i - j, i + j})
+          if (k >= 1 && k <= ns - 2 && grad[size_t(k)] >= by_ratio) clean = clean && grad[size_t(k)] < noise_floor();
       if (clean) cands.push_back(i);
     }
     int best = -1;
