@@ -171,6 +171,8 @@ CornerStats run(const Scenario& s, const std::string& label, bool online, Predic
   std::vector<Eigen::Vector2d> err_sum(s.gripper_points.size(), Eigen::Vector2d::Zero());
   std::vector<int> err_n(s.gripper_points.size(), 0);
   const Eigen::Isometry3d nominal = s.mount.cam_from_gripper();
+  CornerOptions co;
+  co.gamma = s.imaging.gamma;  // the camera's, as a user sets it (corner_gamma, calibrate-hand-eye --gamma)
   for (int i = 0; i < frames; ++i) {
     const auto d = sim.draw_disturbance(size_t(i) % s.cases.size(), rng);
     const sim::Shot shot = online ? sim.online_shot(rng(), d) : sim.random_pcc_shot(rng, d);
@@ -179,8 +181,6 @@ CornerStats run(const Scenario& s, const std::string& label, bool online, Predic
     const Eigen::Isometry3d p = pred == Prediction::kTrue ? shot.cam_from_gripper : nominal;
     const auto models = corner_models(s, p);
     const auto true_models = pred == Prediction::kTrue ? models : corner_models(s, shot.cam_from_gripper);
-    CornerOptions co;
-    co.gamma = s.imaging.gamma;  // the camera's, as a user sets it (corner_gamma, calibrate-hand-eye --gamma)
     const auto obs = pred == Prediction::kAcquire ? acquire_corners(f.image, s.camera, models, p, co)
                                                   : extract_corners(f.image, s.camera, models, p, co);
     ++st.frames;

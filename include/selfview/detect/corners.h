@@ -71,8 +71,8 @@ struct CornerOptions {
   /// of it stays below this fraction of its peak (a clean step, nothing else
   /// within reach of the centroid). 1 or more: off.
   double max_flank_ratio = 0.25;
-  /// The flank and isolation tests of a scan line also allow for the image's
-  /// noise: a flank gradient below this many standard deviations of the
+  /// The flank test of a scan line also allows for the image's noise: a
+  /// flank gradient below this many standard deviations of the
   /// gradient's noise is taken as noise, not as a second edge. The noise is
   /// measured in the pixels around the corner (Immerkaer's mask, median).
   /// Without it, at a read noise of 8 grey the flank test refuses most lines:
