@@ -84,6 +84,163 @@ TEST(CornerModels, EdgesSeenFromTheMount) {
   EXPECT_THROW(corner_models(bad, paper().mount.cam_from_gripper()), std::invalid_argument);
 }
 
+namespace {
+/// The smallest distance from the ray o + t v (t >= 0) to the axis-aligned box [lo, hi] (ternary
+/// search: the distance from a convex set is convex along a line).
+double ray_box_distance(const Eigen::Vector3d& o, const Eigen::Vector3d& v, const Eigen::Vector3d& lo,
+                        const Eigen::Vector3d& hi) {
+  auto dist = [&](double t) {
+    const Eigen::Vector3d p = o + t * v;
+    return (p - p.cwiseMax(lo).cwiseMin(hi)).norm();
+  };
+  double a = 0.0, b = 2.0;
+  for (int i = 0; i < 200; ++i) {
+    const double m1 = a + (b - a) / 3.0, m2 = b - (b - a) / 3.0;
+    if (dist(m1) < dist(m2))
+      b = m2;
+    else
+      a = m1;
+  }
+  return dist(0.5 * (a + b));
+}
+}  // namespace
+
+// Fingers with rounded edges: the image lines of a corner's edges are the outlines of the rounded
+// solid, and edge_line_corner_px is where they cross. Checked against the outline found by casting
+// rays at the rounded finger (the points within the radius of the box shrunk by it) across each edge,
+// 15-45 px from the corner, and intersecting the lines through those crossings; two scenarios,
+// several poses, both radii of the corner evaluation.
+TEST(CornerModels, RoundedEdgeLinesMeetWhereTheOutlinesCross) {
+  int checked = 0;
+  for (const std::string name : {"paper", "baxter_c920"}) {
+    Scenario s = load_scenario(std::string(SELFVIEW_SOURCE_DIR) + "/config/scenarios/" + name + ".yaml");
+    const CameraModel& cam = s.camera;
+    const SelfViewSimulator sim(s);
+    std::mt19937_64 rng(5);
+    for (int pose = 0; pose < 3; ++pose) {
+      const Eigen::Isometry3d T =
+          pose == 0 ? s.mount.cam_from_gripper() : sim.online_shot(rng(), sim.draw_disturbance(0, rng)).cam_from_gripper;
+      const Eigen::Vector3d centre = T.inverse().translation();
+      for (double r : {0.0002, 0.0005}) {
+        s.fingers.edge_radius_m = r;
+        for (const CornerModel& m : corner_models(s, T)) {
+          const auto sharp = project(cam, T * m.in_gripper);
+          const auto got = edge_line_corner_px(cam, m, T);
+          ASSERT_TRUE(sharp && got) << m.name;
+          Scenario flat = s;
+          flat.fingers.edge_radius_m = 0.0;
+          for (const CornerModel& f : corner_models(flat, T))
+            if (f.name == m.name) EXPECT_LT((*edge_line_corner_px(cam, f, T) - *sharp).norm(), 1e-9) << m.name;
+          // The finger box of this corner, shrunk by r.
+          const Fingers& fg = s.fingers;
+          const double a = 0.5 * fg.opening_m, b = a + fg.thickness_m, sx = m.in_gripper.x() > 0 ? 1.0 : -1.0;
+          const Eigen::Vector3d lo(sx > 0 ? a : -b, -0.5 * fg.depth_m, -fg.length_m),
+              hi(sx > 0 ? b : -a, 0.5 * fg.depth_m, 0.0), shrink = Eigen::Vector3d::Constant(r);
+          auto hits = [&](const Eigen::Vector2d& ideal) {
+            const Eigen::Vector3d ray((ideal.x() - cam.cx) / cam.fx, (ideal.y() - cam.cy) / cam.fy, 1.0);
+            return ray_box_distance(centre, T.linear().transpose() * ray.normalized(), lo + shrink, hi - shrink) <= r;
+          };
+          auto ideal = [&](const Eigen::Vector2d& px) {
+            const Eigen::Vector2d xu = undistort_normalised(cam.kdu, pixel_to_normalised(cam, px));
+            return Eigen::Vector2d(cam.cx + cam.fx * xu.x(), cam.cy + cam.fy * xu.y());
+          };
+          const Eigen::Vector2d corner = ideal(*sharp);
+          Eigen::Vector3d line[2];
+          bool outlines = true;
+          for (int k = 0; k < 2 && outlines; ++k) {
+            const Eigen::Vector2d along =
+                (ideal(*project(cam, T * (m.in_gripper + 0.002 * m.edge_dir[k]))) - corner).normalized();
+            const Eigen::Vector2d across(-along.y(), along.x());
+            std::vector<Eigen::Vector2d> crossing;
+            for (double d = 15.0; d <= 45.0; d += 5.0) {
+              double in = -3.0, out = 3.0;  // offsets across the edge: which side is the finger?
+              const Eigen::Vector2d at = corner + d * along;
+              if (hits(at + in * across) == hits(at + out * across)) break;  // a shading edge, or past the edge
+              if (!hits(at + in * across)) std::swap(in, out);
+              for (int i = 0; i < 50; ++i) {
+                const double mid = 0.5 * (in + out);
+                (hits(at + mid * across) ? in : out) = mid;
+              }
+              crossing.push_back(at + 0.5 * (in + out) * across);
+            }
+            if (crossing.size() < 5) {
+              outlines = false;
+              break;
+            }
+            line[k] = Eigen::Vector3d(crossing.front().x(), crossing.front().y(), 1.0)
+                          .cross(Eigen::Vector3d(crossing.back().x(), crossing.back().y(), 1.0));
+            for (const auto& c : crossing)  // a straight outline
+              EXPECT_LT(std::abs(line[k].dot(Eigen::Vector3d(c.x(), c.y(), 1.0))) / line[k].head<2>().norm(), 1e-4);
+          }
+          if (!outlines) continue;
+          const Eigen::Vector3d h = line[0].cross(line[1]);
+          const Eigen::Vector2d xu((h.x() / h.z() - cam.cx) / cam.fx, (h.y() / h.z() - cam.cy) / cam.fy);
+          const Eigen::Vector2d want = normalised_to_pixel(cam, *distort_normalised(cam.kdu, xu));
+          EXPECT_LT((*got - want).norm(), 2e-3) << name << " " << m.name << " r " << r;
+          EXPECT_GT((*got - *sharp).norm(), 0.1) << name << " " << m.name << " r " << r;
+          ++checked;
+        }
+      }
+    }
+  }
+  std::printf("%d corners checked against the ray-cast outlines\n", checked);
+  EXPECT_GE(checked, 24);
+}
+
+// Fingers with rounded edges, the extractor told the radius (Fingers::edge_radius_m, from the corner
+// models): the corner is where the rounded edges' lines meet, reported at the sharp corner by the
+// offset at the predicted pose. Told, it finds nearly what it finds on the same poses with sharp
+// fingers, nearly as well (the rest is the shading of the arc near its outline). Not told (radius 0
+// in the models), every corner stays that offset away, and a pose no longer explains them all. Two
+// scenarios (cameras, grippers), both radii of the corner evaluation, on-line and PCC frames.
+TEST(Corners, RoundedFingersAreReportedAtTheirSharpCorners) {
+  for (const std::string name : {"paper", "baxter_c920"}) {
+    for (double r : {0.0002, 0.0005}) {
+      const Scenario sharp = load_scenario(std::string(SELFVIEW_SOURCE_DIR) + "/config/scenarios/" + name + ".yaml");
+      Scenario s = sharp;
+      s.fingers.edge_radius_m = r;
+      const SelfViewSimulator sim(s), sharp_sim(sharp);
+      CornerOptions co;
+      co.gamma = s.imaging.gamma;
+      std::mt19937_64 rng(23);
+      Errors told, not_told, sharp_fingers;
+      int visible = 0;
+      double offset2 = 0.0;
+      for (int i = 0; i < 8; ++i) {
+        const auto d = sim.draw_disturbance(size_t(i) % s.cases.size(), rng);
+        const Shot shot = i < 6 ? sim.online_shot(rng(), d) : sim.random_pcc_shot(rng, d);
+        const Frame f = sim.render(shot), g = sharp_sim.render(shot);
+        const auto models = corner_models(s, shot.cam_from_gripper);
+        const auto untold = corner_models(sharp, shot.cam_from_gripper);
+        const auto obs = extract_corners(f.image, s.camera, models, shot.cam_from_gripper, co);
+        const auto raw = extract_corners(f.image, s.camera, untold, shot.cam_from_gripper, co);
+        const auto ref = extract_corners(g.image, s.camera, untold, shot.cam_from_gripper, co);
+        for (size_t k = 0; k < obs.size(); ++k) {
+          told.add(obs[k], f.truth.corners[k]);
+          not_told.add(raw[k], f.truth.corners[k]);
+          sharp_fingers.add(ref[k], g.truth.corners[k]);
+          if (!f.truth.corners[k].visible) continue;
+          ++visible;
+          offset2 += (*edge_line_corner_px(s.camera, models[k], shot.cam_from_gripper) - f.truth.corners[k].px)
+                         .squaredNorm();
+        }
+      }
+      const double offset = std::sqrt(offset2 / visible);
+      std::printf("%s, edges rounded %.1f mm (edge lines' corner %.3f px rms off the sharp one), of %d visible: "
+                  "told the radius %d found, rms %.3f px, worst %.3f px; not told %d, rms %.3f px; sharp "
+                  "fingers %d, rms %.3f px\n",
+                  name.c_str(), r * 1e3, offset, visible, told.n, told.rms(), told.worst, not_told.n,
+                  not_told.rms(), sharp_fingers.n, sharp_fingers.rms());
+      EXPECT_EQ(told.false_visible, 0) << name << " " << r;
+      EXPECT_GE(told.n, sharp_fingers.n - 3) << name << " " << r;
+      EXPECT_LT(told.rms(), 2.0 * sharp_fingers.rms()) << name << " " << r;  // 1.1-1.75 x measured
+      EXPECT_LT(told.worst, 0.5) << name << " " << r;  // the accuracy target's worst case
+      EXPECT_GT(not_told.rms(), 0.5 * offset) << name << " " << r;
+      EXPECT_LT(told.rms(), 0.25 * offset) << name << " " << r;  // 0.04-0.2 x measured
+    }
+  }
+}
+
 TEST(Corners, OnlineFramesAccuracyRegressionGuard) {
   const Errors exact = measure(true, false, 12, 21);
   EXPECT_EQ(exact.false_visible, 0);

@@ -57,6 +57,8 @@ std::vector<CornerModel> corner_models(const Scenario& s, const Eigen::Isometry3
     }
     m.name = g.name;
     m.in_gripper = p;
+    m.edge_radius_m = f.edge_radius_m;
+    m.face_normal[0] = nx, m.face_normal[1] = ny, m.face_normal[2] = nz;
     for (size_t k = 0; k < 2; ++k) {
       if (k < seen.size()) {
         m.edge_dir[k] = seen[k]->dir;
@@ -68,6 +70,48 @@ std::vector<CornerModel> corner_models(const Scenario& s, const Eigen::Isometry3
     out.push_back(m);
   }
   return out;
+}
+
+std::optional<Eigen::Vector2d> edge_line_corner_px(const CameraModel& cam, const CornerModel& m,
+                                                   const Eigen::Isometry3d& cam_from_gripper) {
+  const double r = m.edge_radius_m;
+  if (!(r > 0.0)) return project(cam, cam_from_gripper * m.in_gripper);
+  if (!(m.edge_len_m[0] > 0.0 && m.edge_len_m[1] > 0.0)) return std::nullopt;
+  const Eigen::Vector3d& p = m.in_gripper;
+  const Eigen::Vector3d centre = cam_from_gripper.inverse().translation();  // the camera's, gripper frame
+  Eigen::Vector3d line_plane[2];  // normals of the planes through the camera centre, camera frame
+  for (int k = 0; k < 2; ++k) {
+    const Eigen::Vector3d& e = m.edge_dir[k];
+    Eigen::Vector3d n[2];
+    int faces = 0;
+    for (const Eigen::Vector3d& f : m.face_normal)
+      if (std::abs(f.dot(e)) < 1e-9 && faces < 2) n[faces++] = f;
+    if (faces != 2) return std::nullopt;
+    const Eigen::Vector3d axis = p - r * (n[0] + n[1]);  // a point on the cylinder's axis
+    const Eigen::Vector3d c = centre - axis;
+    double a = n[0].dot(c), b = n[1].dot(c);
+    const bool sees0 = a > r, sees1 = b > r;  // the face's plane has the camera in front of it
+    Eigen::Vector3d normal;  // the surface normal along the generator that is the image line
+    if (sees0 && sees1) {
+      normal = (n[0] + n[1]).normalized();
+    } else if (sees0 != sees1) {
+      if (sees1) std::swap(n[0], n[1]), std::swap(a, b);
+      // normal = cos(t) n0 + sin(t) n1 with normal . c = r: the plane through the camera centre and the
+      // generator is tangent there. At t = 0, normal . c = a > r; at pi/2, b <= r.
+      const double t = std::atan2(b, a) + std::acos(r / std::hypot(a, b));
+      normal = std::cos(t) * n[0] + std::sin(t) * n[1];
+    } else {
+      return std::nullopt;
+    }
+    line_plane[k] = cam_from_gripper.linear() * e.cross(axis + r * normal - centre);
+  }
+  // A plane N through the camera centre is the image line N . (x, y, 1) = 0 in ideal normalised
+  // coordinates; two meet at N0 x N1.
+  const Eigen::Vector3d h = line_plane[0].cross(line_plane[1]);
+  if (!(std::abs(h.z()) > 1e-12 * h.norm())) return std::nullopt;
+  const auto xd = distort_normalised(cam.kdu, h.head<2>() / h.z());
+  if (!xd) return std::nullopt;
+  return normalised_to_pixel(cam, *xd);
 }
 
 namespace corner_detail {
@@ -222,11 +266,18 @@ void check_inputs(const cv::Mat& gray, const CornerOptions& o) {
 }
 
 bool predict(const CameraModel& cam, const CornerModel& m, const Eigen::Isometry3d& T, Eigen::Vector2d* c,
-             Eigen::Vector2d dir[2], double len_px[2], std::optional<Eigen::Vector2d>* side,
-             double* side_len_px) {
+             Eigen::Vector2d* rounding, Eigen::Vector2d dir[2], double len_px[2],
+             std::optional<Eigen::Vector2d>* side, double* side_len_px) {
   const auto p = project(cam, T * m.in_gripper);
   if (!p) return false;
   *c = *p;
+  rounding->setZero();
+  if (m.edge_radius_m > 0.0) {
+    const auto q = edge_line_corner_px(cam, m, T);
+    if (!q) return false;
+    *rounding = *q - *p;
+    *c = *q;
+  }
   side->reset();
   if (m.has_side) {
     const auto q = project(cam, T * (m.in_gripper + 0.003 * m.side_dir));
@@ -276,10 +327,10 @@ CornerObservation observe(const cv::Mat& img, const CameraModel& cam, const Corn
   CornerObservation obs;
   obs.name = m.name;
   obs.side.reason = "the corner is not found";
-  Eigen::Vector2d c, dir[2];
+  Eigen::Vector2d c, rounding, dir[2];
   double len[2], side_len = 0.0;
   std::optional<Eigen::Vector2d> side;
-  if (!predict(cam, m, T, &c, dir, len, &side, &side_len)) {
+  if (!predict(cam, m, T, &c, &rounding, dir, len, &side, &side_len)) {
     obs.reason = "not observable from the predicted pose (edges hidden or behind the camera)";
     return obs;
   }
@@ -298,7 +349,7 @@ CornerObservation observe(const cv::Mat& img, const CameraModel& cam, const Corn
     return obs;
   }
   obs.visible = true;
-  obs.px = best.px;
+  obs.px = best.px - rounding;  // the sharp corner, where the rounded edges' lines meet is best.px
   obs.quality.offset_px = (best.px - c).norm();
   // The box edge that leaves the contact plane: the third edge (has_side),
   // measured from near the corner; or one of the corner's own two edges

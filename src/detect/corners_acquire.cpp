@@ -33,14 +33,14 @@ std::vector<CornerObservation> acquire_corners(const cv::Mat& gray, const Camera
   };
   std::vector<std::vector<Pick>> picks(models.size());
   for (size_t mi = 0; mi < models.size(); ++mi) {
-    Eigen::Vector2d c, dir[2];
+    Eigen::Vector2d c, rounding, dir[2];
     double len[2];
     std::optional<Eigen::Vector2d> side;
-    if (!predict(cam, models[mi], nominal, &c, dir, len, &side)) continue;
+    if (!predict(cam, models[mi], nominal, &c, &rounding, dir, len, &side)) continue;
     for (const cv::Point2f& p : raw) {
       const Attempt a = attempt(gray, cam, Eigen::Vector2d(p.x, p.y), dir, len, side, 3.0, options);
-      if (a.ok)
-        picks[mi].push_back({a.px, (a.q.residual_px[0] + a.q.residual_px[1]) /
+      if (a.ok)  // the sharp corner, by the rounding's offset in the nominal view
+        picks[mi].push_back({a.px - rounding, (a.q.residual_px[0] + a.q.residual_px[1]) /
                                        std::sqrt(double(a.q.inliers[0] + a.q.inliers[1]))});
     }
     std::sort(picks[mi].begin(), picks[mi].end(), [](const Pick& x, const Pick& y) { return x.score < y.score; });

@@ -185,10 +185,12 @@ Attempt attempt(const cv::Mat& img, const CameraModel& cam, const Eigen::Vector2
                 double radius, const CornerOptions& o);
 /// Throws std::invalid_argument unless an 8-bit grey image and a positive, finite gamma.
 void check_inputs(const cv::Mat& gray, const CornerOptions& o);
-/// Predicted image directions and lengths of a model's edges.
+/// Predicted image corner `c` (where the edges' lines meet: edge_line_corner_px, off the sharp
+/// corner's projection by `rounding` for rounded fingers, else at it), directions and lengths of a
+/// model's edges.
 bool predict(const CameraModel& cam, const CornerModel& m, const Eigen::Isometry3d& T, Eigen::Vector2d* c,
-             Eigen::Vector2d dir[2], double len_px[2], std::optional<Eigen::Vector2d>* side,
-             double* side_len_px = nullptr);
+             Eigen::Vector2d* rounding, Eigen::Vector2d dir[2], double len_px[2],
+             std::optional<Eigen::Vector2d>* side, double* side_len_px = nullptr);
 
 // --- side lines (corners_side.cpp) -------------------------------------------
 /// The side edge of a found corner (distorted pixel `corner`), predicted to

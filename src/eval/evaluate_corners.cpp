@@ -7,6 +7,7 @@
 #include <optional>
 #include <random>
 #include <sstream>
+#include <stdexcept>
 
 #include "selfview/detect/corners.h"
 #include "selfview/detect/plate.h"
@@ -165,7 +166,7 @@ CornerStats run(const Scenario& s, const std::string& label, bool online, Predic
   std::mt19937_64 rng(seed);
   CornerStats st;
   st.label = label;
-  double sq = 0.0, crb2 = 0.0;
+  double sq = 0.0, crb2 = 0.0, round2 = 0.0;
   const SpreadTable spread(s.imaging);
   // Per corner (scenario order, as the models and the truth): the sum and count of its errors.
   std::vector<Eigen::Vector2d> err_sum(s.gripper_points.size(), Eigen::Vector2d::Zero());
@@ -192,17 +193,25 @@ CornerStats run(const Scenario& s, const std::string& label, bool online, Predic
         ++st.invented;
         continue;
       }
-      const double e = (obs[k].px - t.px).norm();
+      const Eigen::Vector2d& truth = t.px;
+      if (s.fingers.edge_radius_m > 0.0) {
+        // The offset the extractor corrects: where the rounded edges' lines meet, from the sharp corner.
+        const auto q = edge_line_corner_px(s.camera, true_models[k], shot.cam_from_gripper);
+        if (!q) throw std::logic_error("corner evaluation: no edge-line corner for visible corner '" + t.name + "'");
+        round2 += (*q - truth).squaredNorm();
+      }
+      const double e = (obs[k].px - truth).norm();
       sq += e * e;
       st.worst_px = std::max(st.worst_px, e);
       ++st.found;
-      err_sum[k] += obs[k].px - t.px;
+      err_sum[k] += obs[k].px - truth;
       ++err_n[k];
       crb2 += std::pow(corner_crb(s, spread, expected, true_models[k], shot.cam_from_gripper).rms_px, 2);
     }
   }
   st.rms_px = st.found ? std::sqrt(sq / st.found) : 0.0;
   st.crb_px = st.found ? std::sqrt(crb2 / st.found) : 0.0;
+  st.rounding_px = st.found ? std::sqrt(round2 / st.found) : 0.0;
   double b2 = 0.0;
   for (size_t k = 0; k < err_sum.size(); ++k)
     if (err_n[k] > 0) b2 += err_sum[k].squaredNorm() / err_n[k];  // n_k |mean_k|^2
@@ -302,8 +311,9 @@ std::vector<std::pair<std::string, Scenario>> harsh_variants(const Scenario& s, 
   return out;
 }
 
-/// The fingers as machined parts: edges rounded to 0.2 and 0.5 mm (the truth stays the sharp corners,
-/// where the edge lines meet, so these rows measure the bias the rounding gives) and a specular
+/// The fingers as machined parts: edges rounded to 0.2 and 0.5 mm (the extractor is told the radius; the
+/// rows' rounding_px is the offset it corrects, between where the rounded edges' lines meet and the
+/// sharp corner) and a specular
 /// highlight; and fingers of the albedo of what is behind them (the table on-line, the plate in a PCC
 /// view), whose edges then show by their shading alone.
 std::vector<std::pair<std::string, Scenario>> finger_variants(const Scenario& s, const std::string& prefix,
@@ -382,7 +392,7 @@ nlohmann::json to_json(const CornerEvaluation& e) {
   for (const auto& r : e.rows)
     j.push_back({{"label", r.label}, {"frames", r.frames}, {"truth_visible", r.truth_visible}, {"found", r.found},
                  {"invented", r.invented}, {"rms_px", r.rms_px}, {"worst_px", r.worst_px}, {"bias_px", r.bias_px},
-                 {"crb_px", finite_or_null(r.crb_px)}});
+                 {"rounding_px", r.rounding_px}, {"crb_px", finite_or_null(r.crb_px)}});
   nlohmann::json d = nlohmann::json::array();
   for (const auto& r : e.disc_rows)
     d.push_back({{"label", r.label}, {"frames", r.frames}, {"truth_visible", r.truth_visible}, {"found", r.found},
@@ -407,6 +417,12 @@ std::string format_table(const CornerEvaluation& e) {
     }
   };
   rows(e.rows, true);
+  for (const auto& r : e.rows)
+    if (r.rounding_px > 0.0) {
+      std::snprintf(line, sizeof line, "  %s: the rounded edges' lines meet %.3f px (rms) off the sharp corners\n",
+                    r.label.c_str(), r.rounding_px);
+      o << line;
+    }
   if (!e.disc_rows.empty()) {
     std::snprintf(line, sizeof line, "\n%-36s %6s %8s %6s %8s %8s %8s %8s %8s %8s\n", "disc centres", "frames",
                   "visible", "found", "invented", "rms px", "worst px", "", "CRB px", "rms/CRB");

@@ -16,6 +16,7 @@
 // fingertips in the whole image without a position prediction.
 #pragma once
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -41,7 +42,34 @@ struct CornerModel {
   bool has_side = false;
   Eigen::Vector3d side_dir = Eigen::Vector3d::UnitZ();
   double side_len_m = 0.0;
+  /// The finger's edges rounded to this radius (Fingers::edge_radius_m; 0:
+  /// sharp). The image lines of rounded edges meet off the sharp corner (see
+  /// edge_line_corner_px); the extractor measures where they meet and
+  /// reports the sharp corner, `in_gripper`, by that offset at the predicted
+  /// pose.
+  double edge_radius_m = 0.0;
+  /// The box's outward face normals at the corner, gripper frame: the x face
+  /// (inner or outer side of the finger), the y face (front or back), the z
+  /// face (the fingertip). Each edge leaves the corner along minus one of
+  /// them and lies between the other two faces.
+  Eigen::Vector3d face_normal[3] = {Eigen::Vector3d::UnitX(), Eigen::Vector3d::UnitY(), Eigen::Vector3d::UnitZ()};
 };
+
+/// Where the image lines of a corner's two edges meet (distorted pixels), for
+/// fingers whose edges are rounded to m.edge_radius_m: the point that
+/// intersecting the edges finds. Each rounded edge is a cylinder of that
+/// radius about the sharp edge moved inwards by the radius along both of its
+/// faces' normals. Where one of its two faces is towards the camera, the
+/// edge's image line is the cylinder's outline: the generator whose plane
+/// through the camera centre touches the cylinder on the sharp edge's side.
+/// Where both are, it is the generator midway round the arc (a shading edge,
+/// where the step between the faces' shades falls near the middle of the
+/// arc). For sharp fingers, the corner's projection. nullopt where an edge is
+/// unseen (neither face towards the camera) or the image lines are parallel.
+/// Invariant: equals project(cam, cam_from_gripper * m.in_gripper) at radius 0;
+/// the offset from it grows in proportion to the radius (to first order).
+std::optional<Eigen::Vector2d> edge_line_corner_px(const CameraModel& cam, const CornerModel& m,
+                                                   const Eigen::Isometry3d& cam_from_gripper);
 
 /// The corner models of a scenario's gripper points (which must be fingertip
 /// corners of its `fingers`) for a camera at cam_from_gripper: of the three

@@ -33,6 +33,14 @@ struct CornerStats {
   /// row's frames (rms^2 = bias^2 + scatter^2). 0 for the discs (a disc is a
   /// different one in every view).
   double bias_px = 0.0;
+  /// Fingertip corners with rounded edges (Fingers::edge_radius_m): the root
+  /// mean square over the found corners of the offset between where the two
+  /// rounded edges' lines meet in the image (edge_line_corner_px) and the
+  /// sharp corner's projection (the gripper point, what rms_px, worst_px and
+  /// bias_px are measured against). The bias the rounding gives a corner
+  /// found by intersecting edges, which the extractor corrects when it is
+  /// told the radius; 0 for sharp fingers.
+  double rounding_px = 0.0;
 };
 
 struct CornerEvaluation {
@@ -54,7 +62,8 @@ struct CornerEvaluationOptions {
 /// acquisition; then on-line frames under more blur, more noise, each harsh
 /// effect of a camera (uneven light, a soft shadow, gamma and auto-exposure,
 /// JPEG, defocus, motion blur), fingers with rounded edges (0.2, 0.5 mm:
-/// against the sharp corners, the rounding's bias), a specular highlight and
+/// the extractor told the radius, with the offset it corrects as
+/// rounding_px), a specular highlight and
 /// fingers of the background's albedo, PCC frames with those fingers, and an
 /// object that hides a corner. Disc rows: plate-only views, under more blur
 /// and noise and under each harsh effect of real prints and cameras (uneven
