@@ -37,6 +37,13 @@ std::vector<int> Scenario::outer_indices() const {
   return out;
 }
 
+std::string edge_radius_problem(const Fingers& f, double r) {
+  const double half = 0.5 * std::min(f.thickness_m, f.depth_m);
+  if (r >= 0.0 && r <= 0.002 && r < half) return {};
+  return "must be in [0, 0.002] m and under half the thickness and depth (" + std::to_string(half) + " m), got " +
+         std::to_string(r);
+}
+
 Eigen::Isometry3d disturbance_cam_new_from_cam(const Eigen::Vector3d& axis_in_cam,
                                                const Eigen::Vector3d& pivot_in_cam, double angle_rad) {
   Eigen::Isometry3d body = Eigen::Isometry3d::Identity();
@@ -213,10 +220,8 @@ Scenario load_scenario(const std::string& path) {
     s.fingers.length_m = f["length_m"].positive();
     if (f.has("edge_radius_m")) {
       const double r = f["edge_radius_m"].non_negative();
-      const double half = 0.5 * std::min(s.fingers.thickness_m, s.fingers.depth_m);
-      if (!(r <= 0.002 && r < half))
-        f["edge_radius_m"].fail("must be at most 0.002 m and under half the thickness and depth (" +
-                                std::to_string(half) + " m), got " + std::to_string(r));
+      const std::string problem = edge_radius_problem(s.fingers, r);
+      if (!problem.empty()) f["edge_radius_m"].fail(problem);
       s.fingers.edge_radius_m = r;
     }
   }

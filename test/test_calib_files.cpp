@@ -185,6 +185,25 @@ TEST(CalibFiles, GripperRoundTripAndInferredCorners) {
   const std::string e3 =
       error_of([&] { load_gripper_file(variant(text, "inner_left_back", "inner_left_side", tmp("g_bad.yaml"))); });
   EXPECT_NE(e3.find("corners[3]"), std::string::npos) << e3;
+
+  // Rounded fingers: the radius is kept, sharp ones write none, and a radius the fingers cannot have
+  // is refused naming the key, on load and on save (which then leaves the old file).
+  EXPECT_EQ(text.find("edge_radius_m"), std::string::npos);
+  GripperFile rounded = names;
+  rounded.fingers.edge_radius_m = 0.0003;
+  save_gripper_file(pn, rounded);
+  EXPECT_EQ(load_gripper_file(pn).fingers.edge_radius_m, 0.0003);
+  const std::string rounded_text = read(pn);
+  for (const char* bad : {"-0.0001", "0.006", ".nan"}) {
+    const std::string e = error_of([&] {
+      load_gripper_file(variant(rounded_text, "edge_radius_m: [^\\n]+", std::string("edge_radius_m: ") + bad,
+                                tmp("g_bad.yaml")));
+    });
+    EXPECT_NE(e.find("'fingers.edge_radius_m'"), std::string::npos) << bad << " -> " << e;
+  }
+  rounded.fingers.edge_radius_m = 0.009;  // over half the 10 mm thickness
+  EXPECT_THROW(save_gripper_file(pn, rounded), FileError);
+  EXPECT_EQ(read(pn), rounded_text);
 }
 
 TEST(CalibFiles, HandEyeRoundTrip) {

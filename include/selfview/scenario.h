@@ -83,10 +83,15 @@ struct Fingers {
   double thickness_m = 0.010;
   double depth_m = 0.016;
   double length_m = 0.120;
-  /// Every edge rounded to this radius (renderer only; the gripper points stay the sharp box's
-  /// corners, where the edge lines meet), in [0, 0.002] and under half the thickness and depth.
+  /// Every edge rounded to this radius, in [0, 0.002] and under half the thickness and depth (see
+  /// edge_radius_problem). The gripper points stay the sharp box's corners; the renderer draws the
+  /// rounding, and the corner extractor corrects for the offset it gives where the edge lines meet
+  /// (detect::edge_line_corner_px).
   double edge_radius_m = 0.0;
 };
+
+/// Why `r` cannot be the edge radius of fingers `f` (a sentence naming the limits), or empty.
+std::string edge_radius_problem(const Fingers& f, double r);
 
 /// What the synthetic camera sees besides the gripper (renderer only).
 struct SceneSettings {

@@ -276,6 +276,12 @@ GripperFile load_gripper_file(const std::string& path) {
   f.fingers.thickness_m = fg["thickness_m"].positive();
   f.fingers.depth_m = fg["depth_m"].positive();
   f.fingers.length_m = fg["length_m"].positive();
+  if (fg.has("edge_radius_m")) {
+    const double r = fg["edge_radius_m"].non_negative();
+    const std::string problem = edge_radius_problem(f.fingers, r);
+    if (!problem.empty()) fg["edge_radius_m"].fail(problem);
+    f.fingers.edge_radius_m = r;
+  }
   if (top.has("points")) f.points = read_points(top["points"]);
   if (top.has("corners")) {
     const Reader c = top["corners"];
@@ -317,6 +323,11 @@ void save_gripper_file(const std::string& path, const GripperFile& f) {
     << "  thickness_m: " << num(f.fingers.thickness_m) << "\n"
     << "  depth_m: " << num(f.fingers.depth_m) << "\n"
     << "  length_m: " << num(f.fingers.length_m) << "\n";
+  if (f.fingers.edge_radius_m != 0.0) {
+    const std::string problem = edge_radius_problem(f.fingers, f.fingers.edge_radius_m);
+    if (!problem.empty()) throw FileError(path + ": fingers.edge_radius_m " + problem);
+    o << "  edge_radius_m: " << num(f.fingers.edge_radius_m) << "\n";
+  }
   if (!f.points.empty()) {
     o << "points:\n";
     write_points(o, f.points, "  ");
