@@ -37,6 +37,7 @@ nlohmann::json corners_json(const std::vector<detect::CornerObservation>& corner
                         {"visible", o.visible},
                         {"quality",
                          {{"residual_px", {q.residual_px[0], q.residual_px[1]}},
+                          {"point_sigma_px", {q.point_sigma_px[0], q.point_sigma_px[1]}},
                           {"inliers", {q.inliers[0], q.inliers[1]}},
                           {"angle_deg", q.angle_deg},
                           {"gradient", q.gradient},

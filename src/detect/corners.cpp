@@ -182,21 +182,24 @@ Attempt attempt(const cv::Mat& img, const CameraModel& cam, const Eigen::Vector2
       pts = strongest_per_line(close);
     }
     at.q.scanned[k] = scanned;
-    int in_image = 0;  // scan lines fully inside the image
-    for (double s = near; s <= far; s = fine.next(s)) {
-      const Eigen::Vector2d b = centre + s * d;
-      in_image += cam.in_image(b + (half + 3.0) * n) && cam.in_image(b - (half + 3.0) * n);
-    }
     const auto line = fit_line(pts, o.min_edge_points);
     if (!line) {
       at.reason = "edge " + std::to_string(k) + ": too few edge points";
       return at;
     }
+    int in_image = 0;  // scan lines fully inside the image
+    for (double s = near; s <= far; s = fine.next(s)) {
+      const Eigen::Vector2d b = centre + s * d;
+      in_image += cam.in_image(b + (half + 3.0) * n) && cam.in_image(b - (half + 3.0) * n);
+    }
     lines[k] = *line;
     at.q.residual_px[k] = line->residual;
+    at.q.point_sigma_px[k] = line->point_sigma;
     at.q.inliers[k] = line->inliers;
-    if (line->residual > o.max_residual_px) {
-      at.reason = "edge " + std::to_string(k) + ": not straight (residual " + std::to_string(line->residual) + " px)";
+    const double allowed = std::max(o.max_residual_px, o.max_residual_sigmas * line->point_sigma);
+    if (line->residual > allowed) {
+      at.reason = "edge " + std::to_string(k) + ": not straight (residual " + std::to_string(line->residual) +
+                  " px, allowed " + std::to_string(allowed) + " px)";
       return at;
     }
     if (line->nearest_s > near + o.support_px - o.near_px) {

@@ -46,16 +46,22 @@ class NormalTable {
 /// pixels themselves, not interpolated samples, and the blur width with
 /// them, leaves the location free of the pixel-phase bias of a windowed
 /// centroid (which does not average out along an edge aligned with the
-/// pixel grid). False when the fit leaves [c0 - max_shift, c0 + max_shift]
-/// (1 px at the nominal blur, wider with it: the gradient peak that gives c0
-/// is flatter) or the width is implausible.
-bool fit_step(const float* prof, int k0, int k1, double c0, double w0, double max_shift, double* c_out,
-              double* w_out) {
+/// pixel grid). With `free_width` false, w stays w0 and only c moves: under
+/// heavy noise the eight or so pixels of a run cannot pin both, and the
+/// width's steps throw the location off; a symmetric step's location is not
+/// biased by a width that is somewhat wrong. False when the fit leaves
+/// [c0 - max_shift, c0 + max_shift] (1 px at the nominal blur, wider with it:
+/// the gradient peak that gives c0 is flatter) or the width is implausible.
+/// `sigma_out`: the standard deviation of c, from the fit's residual variance
+/// (m - 4 degrees of freedom, or m - 3 with the width fixed) and its normal
+/// equations projected off (A, H).
+bool fit_step_once(const float* prof, int k0, int k1, double c0, double w0, double max_shift, bool free_width,
+                   double* c_out, double* w_out, double* sigma_out) {
   static const NormalTable table;
   constexpr int kMaxRun = 32;
   const int m = k1 - k0 + 1;
   if (m < 6 || m > kMaxRun) return false;
-  double c = c0, w = w0;
+  double c = c0, w = w0, var_c = 0.0;
   double E[kMaxRun], F[kMaxRun];
   for (int it = 0; it < 8; ++it) {
     const double inv_w = 1.0 / w;
@@ -80,15 +86,23 @@ bool fit_step(const float* prof, int k0, int k1, double c0, double w0, double ma
     // Coefficients of the projections onto 1 and E: (M^T M)^-1 M^T j.
     const double ac = (sEE * s1c - sE * sEc) / det, bc = (s1 * sEc - sE * s1c) / det;
     const double aw = (sEE * s1w - sE * sEw) / det, bw = (s1 * sEw - sE * s1w) / det;
-    double cc = 0, cw = 0, ww = 0, rc = 0, rw = 0;
+    double cc = 0, cw = 0, ww = 0, rc = 0, rw = 0, rr = 0;
     for (int j = 0; j < m; ++j) {
       const double pc = jc[j] - ac - bc * E[j], pw = jw[j] - aw - bw * E[j];
       const double r = prof[k0 + j] - (A + H * E[j]);
-      cc += pc * pc, cw += pc * pw, ww += pw * pw, rc += pc * r, rw += pw * r;
+      cc += pc * pc, cw += pc * pw, ww += pw * pw, rc += pc * r, rw += pw * r, rr += r * r;
     }
-    const double dd = cc * ww - cw * cw;
-    if (!(dd > 1e-12 * (cc * ww + 1e-30))) return false;
-    const double dc = (ww * rc - cw * rw) / dd, dw = (cc * rw - cw * rc) / dd;
+    double dc = 0.0, dw = 0.0;
+    if (free_width) {
+      const double dd = cc * ww - cw * cw;
+      if (!(dd > 1e-12 * (cc * ww + 1e-30))) return false;
+      dc = (ww * rc - cw * rw) / dd, dw = (cc * rw - cw * rc) / dd;
+      var_c = rr / (m - 4) * ww / dd;  // at this iterate; the last step is ~1e-4 px
+    } else {
+      if (!(cc > 1e-12)) return false;
+      dc = rc / cc;
+      var_c = rr / (m - 3) / cc;
+    }
     c += dc;
     w += dw;
     if (!(std::abs(c - c0) <= max_shift && w > 0.25 && w < 6.0)) return false;
@@ -96,7 +110,15 @@ bool fit_step(const float* prof, int k0, int k1, double c0, double w0, double ma
   }
   *c_out = c;
   *w_out = w;
+  *sigma_out = std::sqrt(var_c);
   return true;
+}
+
+/// fit_step_once with the width free, or, where that fails, with it fixed at w0.
+bool fit_step(const float* prof, int k0, int k1, double c0, double w0, double max_shift, double* c_out,
+              double* w_out, double* sigma_out) {
+  return fit_step_once(prof, k0, k1, c0, w0, max_shift, true, c_out, w_out, sigma_out) ||
+         fit_step_once(prof, k0, k1, c0, w0, max_shift, false, c_out, w_out, sigma_out);
 }
 
 /// 255 (k / 255)^gamma for each 8-bit value k: the pixel in linear light, up
@@ -226,17 +248,17 @@ std::vector<Peak> scan_runs(const cv::Mat& img, const CameraModel& cam, const Ei
     const double gm = grad[size_t(i - 1)], gp = grad[size_t(i + 1)], den = gm - 2.0 * g + gp;
     const double c0 = i + (den < 0.0 ? 0.5 * (gm - gp) / den : 0.0);
     const int k0 = std::max(0, i - half_fit), k1 = std::min(ns - 1, i + half_fit);
-    double c, w;
+    double c, w, sigma_c;
     const float* fitted = prof.data();
     if (linear) {
       lin.resize(prof.size());
       for (int k = k0; k <= k1; ++k) lin[size_t(k)] = linear[int(prof[size_t(k)])];
       fitted = lin.data();
     }
-    if (!fit_step(fitted, k0, k1, c0, 0.8 * blur_scale / cn, blur_scale, &c, &w)) continue;
+    if (!fit_step(fitted, k0, k1, c0, 0.8 * blur_scale / cn, blur_scale, &c, &w, &sigma_c)) continue;
     const double tau_c = k_first + c - p_run;
     const Eigen::Vector2d q = p + tau_c * (columns ? Eigen::Vector2d::UnitY() : Eigen::Vector2d::UnitX());
-    peaks.push_back({line, {s + lambda, to_ideal(cam, q), double(g) / cn}, tau_c * sn, w * cn});
+    peaks.push_back({line, {s + lambda, to_ideal(cam, q), double(g) / cn, sigma_c * cn}, tau_c * sn, w * cn});
   }
   return peaks;
 }

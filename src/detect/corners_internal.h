@@ -57,6 +57,7 @@ struct EdgePoint {
   double s;            // distance from the corner along the edge (px)
   Eigen::Vector2d q;   // ideal (undistorted) pixel coordinates
   double gradient;
+  double sigma = 0.0;  // standard deviation of its offset across the edge, from its step fit (px); 0: unknown
 };
 
 struct Line {
@@ -66,11 +67,13 @@ struct Line {
   double nearest_s = 0.0;      // the inlier nearest the corner
   double gradient = 0.0;
   double spread2 = 0.0;        // sum of the inliers' squared positions along the line, about `point`
+  double point_sigma = 0.0;    // root mean square of the inliers' EdgePoint::sigma (0: unknown)
 };
 
 /// The robust line fit's inlier band: residuals within max(kMinInlierPx,
 /// kInlierMads x 1.4826 x the median residual).
 constexpr double kMinInlierPx = 0.10, kInlierMads = 2.5;
+constexpr double kPointSigmaDof = 8.0;
 
 /// A candidate edge point on one scan line.
 struct Peak {
@@ -158,7 +161,10 @@ constexpr double kBlurProbeCentroidWidthPx = 1.10;
 // --- line fit (corners_line.cpp) ---------------------------------------------
 /// Variance of a fitted line's offset (along its normal) at `q`, from the
 /// inliers' scatter: sigma^2 (1/N + s^2 / sum s_i^2), with s along the line
-/// from the inliers' centroid and sigma^2 the residual variance (N - 2 dof).
+/// from the inliers' centroid and sigma^2 the residual variance (N - 2 dof),
+/// pooled with the inliers' own point_sigma^2 as kPointSigmaDof more degrees
+/// of freedom (a point sigma is known no better than the residual of an
+/// edge of min_edge_points inliers).
 double offset_variance(const Line& l, const Eigen::Vector2d& q);
 /// Total least squares line through points, with two passes of robust
 /// (median-based) outlier rejection, from a least-median-of-squares start

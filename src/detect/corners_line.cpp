@@ -54,7 +54,11 @@ std::vector<char> lmeds_start(const std::vector<EdgePoint>& pts) {
 
 double offset_variance(const Line& l, const Eigen::Vector2d& q) {
   const double n = l.inliers;
-  const double sigma2 = l.residual * l.residual * n / std::max(1.0, n - 2.0);
+  // The inliers' scatter about the line (n - 2 degrees of freedom), pooled with their own standard
+  // deviation from their step fits as kPointSigmaDof more: a few inliers kept by the median band can
+  // scatter less than their noise by chance, and their own sigmas, fitted to the pixels, do not.
+  const double nu = kPointSigmaDof, dof = std::max(1.0, n - 2.0);
+  const double sigma2 = (l.residual * l.residual * n + nu * l.point_sigma * l.point_sigma) / (dof + nu);
   const double s = l.dir.dot(q - l.point);
   return sigma2 * (1.0 / n + s * s / std::max(l.spread2, 1e-9));
 }
@@ -87,13 +91,14 @@ std::optional<Line> fit_line(const std::vector<EdgePoint>& pts, int min_points, 
     for (size_t i = 0; i < pts.size(); ++i) use[i] = r[i] <= thr;
   }
   const Eigen::Vector2d nrm(-line.dir.y(), line.dir.x());
-  double ss = 0.0, g = 0.0;
+  double ss = 0.0, g = 0.0, sigma2 = 0.0;
   line.nearest_s = std::numeric_limits<double>::infinity();
   for (size_t i = 0; i < pts.size(); ++i) {
     if (!use[i]) continue;
     const double d = nrm.dot(pts[i].q - line.point);
     ss += d * d;
     g += pts[i].gradient;
+    sigma2 += pts[i].sigma * pts[i].sigma;
     ++line.inliers;
     line.nearest_s = std::min(line.nearest_s, pts[i].s);
     const double along = line.dir.dot(pts[i].q - line.point);
@@ -102,6 +107,7 @@ std::optional<Line> fit_line(const std::vector<EdgePoint>& pts, int min_points, 
   if (line.inliers < min_points) return std::nullopt;
   line.residual = std::sqrt(ss / line.inliers);
   line.gradient = g / line.inliers;
+  line.point_sigma = std::sqrt(sigma2 / line.inliers);
   return line;
 }
 

@@ -94,7 +94,13 @@ struct CornerOptions {
   double middle_step_factor = 1.0;
   double min_gradient = 6.0;           ///< grey levels per pixel at the edge
   int min_edge_points = 8;             ///< inliers per edge
-  double max_residual_px = 0.20;       ///< rms of an edge's inliers about its line
+  /// An edge is straight when the rms of its inliers about their line is
+  /// within max_residual_px, or within max_residual_sigmas times the rms of
+  /// the points' own standard deviations (each from its step fit's residual:
+  /// the image's noise and the edge's contrast and blur there), if that is
+  /// more: a dim or noisy edge scatters its points more without bending.
+  double max_residual_px = 0.20;
+  double max_residual_sigmas = 2.0;
   /// An edge point is used only where the gradient 2.5-3.5 px either side
   /// of it stays below this fraction of its peak (a clean step, nothing else
   /// within reach of the centroid). 1 or more: off.
@@ -125,7 +131,11 @@ struct CornerOptions {
   double max_std_px = 0.15;
   double min_angle_deg = 15.0;         ///< between the two edges
   double support_px = 10.0;            ///< both edges must have inliers this close to the corner
-  double min_coverage = 0.6;           ///< inliers / scan lines inside the image, per edge
+  /// Per edge, inliers / scan lines inside the image. In a PCC image a disc
+  /// beside a fingertip edge hides up to its diameter of it, 40 px of a
+  /// 110 px edge on the Franka scenario's camera, and a dim stretch of edge
+  /// loses more; the straightness, reach and std gates judge what is left.
+  double min_coverage = 0.4;
   double max_turn_deg = 6.0;           ///< fitted edge direction vs predicted
   /// With at least 5 corners found: fit one camera pose to them (iterated
   /// update from the prediction) and reject those it does not explain within
@@ -152,6 +162,9 @@ struct CornerOptions {
 
 struct CornerQuality {
   double residual_px[2] = {0.0, 0.0};  ///< rms distance of each edge's inliers from its line
+  /// The rms of each edge's inliers' own standard deviations across the edge,
+  /// each from its step fit (the residual_px a straight edge would show).
+  double point_sigma_px[2] = {0.0, 0.0};
   int inliers[2] = {0, 0};
   int scanned[2] = {0, 0};
   double angle_deg = 0.0;              ///< between the two edges
