@@ -417,6 +417,61 @@ TEST(Corners, AnOccludedCornerIsNotInvented) {
   }
 }
 
+// In a PCC image the fingertips stand on the disc plate, and a dark disc beside a dark fingertip edge
+// hides that stretch of it: on the Franka scenario's camera a disc is 40 px of a 110 px fingertip
+// edge. The coverage an edge needs (min_coverage, 0.4) allows one such gap. On two scenarios, the
+// same seeded PCC frames with it and with the 0.6 it replaced: more corners where the discs are
+// large, none invented; and a block hiding a corner on the Baxter scenario (the corner evaluation's
+// occlusion row and seed), where a short stretch of the block's edge must not pass for the finger's.
+TEST(Corners, AFingertipEdgeBesideADiscIsNotBroken) {
+  for (const std::string name : {"franka_d435", "paper"}) {
+    const Scenario s = load_scenario(std::string(SELFVIEW_SOURCE_DIR) + "/config/scenarios/" + name + ".yaml");
+    const SelfViewSimulator sim(s);
+    CornerOptions strict;
+    strict.min_coverage = 0.6;
+    Errors es, ed;
+    int visible = 0;
+    std::mt19937_64 rng(42);
+    for (int i = 0; i < 16; ++i) {
+      const Shot shot = sim.random_pcc_shot(rng, sim.draw_disturbance(size_t(i) % s.cases.size(), rng));
+      const Frame f = sim.render(shot);
+      const auto models = corner_models(s, shot.cam_from_gripper);
+      const auto os = extract_corners(f.image, s.camera, models, shot.cam_from_gripper, strict);
+      const auto od = extract_corners(f.image, s.camera, models, shot.cam_from_gripper);
+      for (size_t k = 0; k < os.size(); ++k) {
+        visible += f.truth.corners[k].visible;
+        es.add(os[k], f.truth.corners[k]);
+        ed.add(od[k], f.truth.corners[k]);
+      }
+    }
+    std::printf("%s PCC frames: %d visible; coverage 0.6 %d found, rms %.3f px; 0.4 %d found, rms %.3f px, "
+                "worst %.3f px\n", name.c_str(), visible, es.n, es.rms(), ed.n, ed.rms(), ed.worst);
+    EXPECT_EQ(ed.false_visible, 0) << name;
+    EXPECT_GE(ed.n, es.n) << name;
+    if (name == "franka_d435") EXPECT_GE(ed.n, es.n + visible / 10) << name;  // 62 -> 81 of 96 measured
+    EXPECT_LT(ed.worst, 0.5) << name;
+    EXPECT_LT(ed.rms(), 1.3 * es.rms()) << name;  // the corners it adds have fewer points: 0.057 -> 0.069 px
+  }
+  Scenario s = load_scenario(std::string(SELFVIEW_SOURCE_DIR) + "/config/scenarios/baxter_c920.yaml");
+  const auto corner = std::find_if(s.gripper_points.begin(), s.gripper_points.end(),
+                                   [](const GripperPoint& g) { return g.name == "inner_right_back"; });
+  ASSERT_NE(corner, s.gripper_points.end());
+  s.scene.object_size_m << 0.01, 0.01, 0.03;
+  s.scene.object_centre_in_gripper_m =
+      corner->in_gripper + Eigen::Vector3d(corner->in_gripper.x() > 0.0 ? -0.007 : 0.007, -0.004, -0.016);
+  const SelfViewSimulator sim(s);
+  std::mt19937_64 rng(s.seed + 4);
+  Errors e;
+  for (int i = 0; i < 20; ++i) {
+    const Shot shot = sim.online_shot(rng(), sim.draw_disturbance(size_t(i) % s.cases.size(), rng));
+    const Frame f = sim.render(shot);
+    const auto obs = extract_corners(f.image, s.camera, corner_models(s, shot.cam_from_gripper), shot.cam_from_gripper);
+    for (size_t k = 0; k < obs.size(); ++k) e.add(obs[k], f.truth.corners[k]);
+  }
+  std::printf("baxter_c920, a corner occluded: %d found, %d invented\n", e.n, e.false_visible);
+  EXPECT_EQ(e.false_visible, 0);
+}
+
 TEST(Corners, OutOfViewCornersAreNotVisibleAndNothingIsInvented) {
   const SelfViewSimulator sim(paper());
   // A camera turned far to the left: the right fingertips leave the image.
@@ -649,6 +704,86 @@ TEST(CornerSides, AnOccludedSideEdgeIsNotReportedWrong) {
     EXPECT_FALSE(o.side.visible) << o.name;
 }
 
+// Each edge point's standard deviation comes from its own step fit (the pixels' residual about the
+// fitted step). Over a straight edge the points' scatter about their line must then match it: the
+// edge's residual_px against its point_sigma_px, the median over the edges found, on two scenarios
+// at three read noises.
+TEST(Corners, EdgePointsKnowTheirOwnScatter) {
+  for (const std::string name : {"paper", "baxter_c920"}) {
+    for (const double read_noise : {2.0, 4.0, 8.0}) {
+      Scenario s = load_scenario(std::string(SELFVIEW_SOURCE_DIR) + "/config/scenarios/" + name + ".yaml");
+      s.imaging.read_noise_grey = read_noise;
+      const SelfViewSimulator sim(s);
+      std::mt19937_64 rng(17);
+      std::vector<double> ratio;
+      for (int i = 0; i < 8; ++i) {
+        const Shot shot = sim.online_shot(rng(), sim.draw_disturbance(size_t(i) % s.cases.size(), rng));
+        const Frame f = sim.render(shot);
+        for (const auto& o : extract_corners(f.image, s.camera, corner_models(s, shot.cam_from_gripper),
+                                             shot.cam_from_gripper))
+          for (int k = 0; k < 2 && o.visible; ++k) {
+            ASSERT_GT(o.quality.point_sigma_px[k], 0.0) << o.name;
+            ratio.push_back(o.quality.residual_px[k] / o.quality.point_sigma_px[k]);
+          }
+      }
+      ASSERT_GE(ratio.size(), 40u) << name;
+      std::sort(ratio.begin(), ratio.end());
+      const double median = ratio[ratio.size() / 2];
+      std::printf("%s, read noise %.0f: %zu edges, residual / point sigma median %.2f (quartiles %.2f %.2f)\n",
+                  name.c_str(), read_noise, ratio.size(), median, ratio[ratio.size() / 4], ratio[3 * ratio.size() / 4]);
+      EXPECT_GT(median, 0.6) << name << " " << read_noise;
+      EXPECT_LT(median, 1.4) << name << " " << read_noise;
+    }
+  }
+}
+
+// A dim or noisy edge scatters its points more without bending: a soft shadow (3:1) that dims the
+// table behind a finger to the finger's own shade along part of an edge, or a read noise of 8 grey.
+// On two scenarios, the same seeded frames with the straightness limit scaled with the points' own
+// sigma and with the fixed limit alone (max_residual_sigmas 0: straight only within 0.2 px rms):
+// more corners, none invented, no worse.
+TEST(Corners, ADimOrNoisyEdgeIsNotCalledBent) {
+  for (const std::string name : {"paper", "baxter_c920"}) {
+    for (const bool shadow : {true, false}) {
+      Scenario s = load_scenario(std::string(SELFVIEW_SOURCE_DIR) + "/config/scenarios/" + name + ".yaml");
+      if (shadow)
+        s.imaging.shadow_depth = 2.0 / 3.0, s.imaging.shadow_width_px = 150.0, s.imaging.shadow_angle_rad = 2.0;
+      else
+        s.imaging.read_noise_grey = 8.0;
+      const SelfViewSimulator sim(s);
+      CornerOptions fixed, adaptive;
+      fixed.max_residual_sigmas = 0.0;
+      Errors ef, ea;
+      int visible = 0;
+      std::mt19937_64 rng(48);
+      for (int i = 0; i < 16; ++i) {
+        const Shot shot = sim.online_shot(rng(), sim.draw_disturbance(size_t(i) % s.cases.size(), rng));
+        const Frame f = sim.render(shot);
+        const auto models = corner_models(s, shot.cam_from_gripper);
+        const auto of = extract_corners(f.image, s.camera, models, shot.cam_from_gripper, fixed);
+        const auto oa = extract_corners(f.image, s.camera, models, shot.cam_from_gripper, adaptive);
+        for (size_t k = 0; k < of.size(); ++k) {
+          visible += f.truth.corners[k].visible;
+          ef.add(of[k], f.truth.corners[k]);
+          ea.add(oa[k], f.truth.corners[k]);
+        }
+      }
+      std::printf("%s, %s: %d visible; residual limit fixed %d found, rms %.3f px; scaled with the points' "
+                  "sigma %d found, rms %.3f px, worst %.3f px\n",
+                  name.c_str(), shadow ? "shadow 3:1" : "read noise 8", visible, ef.n, ef.rms(), ea.n, ea.rms(),
+                  ea.worst);
+      EXPECT_EQ(ea.false_visible, 0) << name;
+      EXPECT_GE(ea.n, ef.n) << name;
+      // At read noise 8: paper 79 -> 83, Baxter 42 -> 57 of 96. In the shadow the step fit's fallback
+      // already keeps those points close enough to their line (paper 93 of 96 either way); the
+      // corner lost on Baxter is one whose fading edge leaves it too uncertain (max_std_px).
+      if (!shadow) EXPECT_GE(ea.n, ef.n + 3) << name;
+      EXPECT_LT(ea.worst, 0.6) << name;
+      EXPECT_LT(ea.rms(), 1.3 * ef.rms()) << name;
+    }
+  }
+}
+
 // At a read noise of 8 grey the noise of a pixel's gradient is a third of a fingertip edge's, so the
 // fixed flank test (nothing within 2.5-3.5 px above a quarter of the peak) refused most scan lines
 // and with them most corners. The flank test also allows for the noise measured around the corner
@@ -682,7 +817,9 @@ TEST(Corners, ANoisyCameraKeepsItsCorners) {
                   name.c_str(), read_noise, visible, ef.n, ef.rms(), en.n, en.rms(), en.worst);
       EXPECT_EQ(en.false_visible, 0) << name;
       if (read_noise > 2.0) {
-        EXPECT_GE(en.n, ef.n + visible / 5) << name;  // paper 67 -> 97, Baxter 1 -> 46 of 120
+        // Paper 97 -> 105, Baxter 42 -> 72 of 120 (before the step fit's fixed-width fallback, which
+        // helps both: 67 -> 97 and 1 -> 46).
+        EXPECT_GE(en.n, ef.n + visible / 16) << name;
         EXPECT_LT(en.worst, 0.6) << name;
         if (ef.n >= 20) EXPECT_LT(en.rms(), 1.15 * ef.rms()) << name;  // the corners it adds are no worse
       } else {
