@@ -64,6 +64,35 @@ Errors measure(bool online, bool stale, int frames, std::uint64_t seed) {
               online ? "on-line" : "PCC", stale ? "stale" : "exact", e.rms(), e.worst, e.n, e.missed, e.false_visible);
   return e;
 }
+
+/// The same seeded frames of a scenario (on-line, or PCC with `pcc`), each extracted with two option
+/// sets from the true pose: the errors of each and the corners the truth calls visible.
+struct OptionComparison {
+  Errors a, b;
+  int visible = 0;
+};
+OptionComparison compare_options(const Scenario& s, const CornerOptions& a, const CornerOptions& b, int frames,
+                                 std::uint64_t seed, bool pcc = false) {
+  const SelfViewSimulator sim(s);
+  std::mt19937_64 rng(seed);
+  OptionComparison c;
+  for (int i = 0; i < frames; ++i) {
+    // The draws in a fixed order (an on-line frame's seed first, then its disturbance).
+    const std::uint64_t online_seed = pcc ? 0 : rng();
+    const auto d = sim.draw_disturbance(size_t(i) % s.cases.size(), rng);
+    const Shot shot = pcc ? sim.random_pcc_shot(rng, d) : sim.online_shot(online_seed, d);
+    const Frame f = sim.render(shot);
+    const auto models = corner_models(s, shot.cam_from_gripper);
+    const auto oa = extract_corners(f.image, s.camera, models, shot.cam_from_gripper, a);
+    const auto ob = extract_corners(f.image, s.camera, models, shot.cam_from_gripper, b);
+    for (size_t k = 0; k < oa.size(); ++k) {
+      c.visible += f.truth.corners[k].visible;
+      c.a.add(oa[k], f.truth.corners[k]);
+      c.b.add(ob[k], f.truth.corners[k]);
+    }
+  }
+  return c;
+}
 }  // namespace
 
 TEST(CornerModels, EdgesSeenFromTheMount) {
@@ -426,24 +455,11 @@ TEST(Corners, AnOccludedCornerIsNotInvented) {
 TEST(Corners, AFingertipEdgeBesideADiscIsNotBroken) {
   for (const std::string name : {"franka_d435", "paper"}) {
     const Scenario s = load_scenario(std::string(SELFVIEW_SOURCE_DIR) + "/config/scenarios/" + name + ".yaml");
-    const SelfViewSimulator sim(s);
     CornerOptions strict;
     strict.min_coverage = 0.6;
-    Errors es, ed;
-    int visible = 0;
-    std::mt19937_64 rng(42);
-    for (int i = 0; i < 16; ++i) {
-      const Shot shot = sim.random_pcc_shot(rng, sim.draw_disturbance(size_t(i) % s.cases.size(), rng));
-      const Frame f = sim.render(shot);
-      const auto models = corner_models(s, shot.cam_from_gripper);
-      const auto os = extract_corners(f.image, s.camera, models, shot.cam_from_gripper, strict);
-      const auto od = extract_corners(f.image, s.camera, models, shot.cam_from_gripper);
-      for (size_t k = 0; k < os.size(); ++k) {
-        visible += f.truth.corners[k].visible;
-        es.add(os[k], f.truth.corners[k]);
-        ed.add(od[k], f.truth.corners[k]);
-      }
-    }
+    const OptionComparison c = compare_options(s, strict, CornerOptions{}, 16, 42, true);
+    const Errors &es = c.a, &ed = c.b;
+    const int visible = c.visible;
     std::printf("%s PCC frames: %d visible; coverage 0.6 %d found, rms %.3f px; 0.4 %d found, rms %.3f px, "
                 "worst %.3f px\n", name.c_str(), visible, es.n, es.rms(), ed.n, ed.rms(), ed.worst);
     EXPECT_EQ(ed.false_visible, 0) << name;
@@ -750,24 +766,11 @@ TEST(Corners, ADimOrNoisyEdgeIsNotCalledBent) {
         s.imaging.shadow_depth = 2.0 / 3.0, s.imaging.shadow_width_px = 150.0, s.imaging.shadow_angle_rad = 2.0;
       else
         s.imaging.read_noise_grey = 8.0;
-      const SelfViewSimulator sim(s);
       CornerOptions fixed, adaptive;
       fixed.max_residual_sigmas = 0.0;
-      Errors ef, ea;
-      int visible = 0;
-      std::mt19937_64 rng(48);
-      for (int i = 0; i < 16; ++i) {
-        const Shot shot = sim.online_shot(rng(), sim.draw_disturbance(size_t(i) % s.cases.size(), rng));
-        const Frame f = sim.render(shot);
-        const auto models = corner_models(s, shot.cam_from_gripper);
-        const auto of = extract_corners(f.image, s.camera, models, shot.cam_from_gripper, fixed);
-        const auto oa = extract_corners(f.image, s.camera, models, shot.cam_from_gripper, adaptive);
-        for (size_t k = 0; k < of.size(); ++k) {
-          visible += f.truth.corners[k].visible;
-          ef.add(of[k], f.truth.corners[k]);
-          ea.add(oa[k], f.truth.corners[k]);
-        }
-      }
+      const OptionComparison c = compare_options(s, fixed, adaptive, 16, 48);
+      const Errors &ef = c.a, &ea = c.b;
+      const int visible = c.visible;
       std::printf("%s, %s: %d visible; residual limit fixed %d found, rms %.3f px; scaled with the points' "
                   "sigma %d found, rms %.3f px, worst %.3f px\n",
                   name.c_str(), shadow ? "shadow 3:1" : "read noise 8", visible, ef.n, ef.rms(), ea.n, ea.rms(),
@@ -794,24 +797,11 @@ TEST(Corners, ANoisyCameraKeepsItsCorners) {
     for (const double read_noise : {8.0, 2.0}) {
       Scenario s = load_scenario(std::string(SELFVIEW_SOURCE_DIR) + "/config/scenarios/" + name + ".yaml");
       s.imaging.read_noise_grey = read_noise;
-      const SelfViewSimulator sim(s);
       CornerOptions fixed, with_noise;
       fixed.flank_noise_sigmas = 0.0;
-      Errors ef, en;
-      int visible = 0;
-      std::mt19937_64 rng(41);
-      for (int i = 0; i < 20; ++i) {
-        const Shot shot = sim.online_shot(rng(), sim.draw_disturbance(size_t(i) % s.cases.size(), rng));
-        const Frame f = sim.render(shot);
-        const auto models = corner_models(s, shot.cam_from_gripper);
-        const auto of = extract_corners(f.image, s.camera, models, shot.cam_from_gripper, fixed);
-        const auto on = extract_corners(f.image, s.camera, models, shot.cam_from_gripper, with_noise);
-        for (size_t k = 0; k < of.size(); ++k) {
-          visible += f.truth.corners[k].visible;
-          ef.add(of[k], f.truth.corners[k]);
-          en.add(on[k], f.truth.corners[k]);
-        }
-      }
+      const OptionComparison c = compare_options(s, fixed, with_noise, 20, 41);
+      const Errors &ef = c.a, &en = c.b;
+      const int visible = c.visible;
       std::printf("%s, read noise %.0f: %d visible; flank test by ratio alone %d found, rms %.3f px; "
                   "allowing for the noise %d found, rms %.3f px, worst %.3f px\n",
                   name.c_str(), read_noise, visible, ef.n, ef.rms(), en.n, en.rms(), en.worst);
