@@ -147,8 +147,9 @@ TEST(CornerModels, RoundedEdgeLinesMeetWhereTheOutlinesCross) {
     const SelfViewSimulator sim(s);
     std::mt19937_64 rng(5);
     for (int pose = 0; pose < 3; ++pose) {
-      const Eigen::Isometry3d T =
-          pose == 0 ? s.mount.cam_from_gripper() : sim.online_shot(rng(), sim.draw_disturbance(0, rng)).cam_from_gripper;
+      const std::uint64_t shot_seed = pose == 0 ? 0 : rng();  // before the disturbance's draws, on any compiler
+      const Eigen::Isometry3d T = pose == 0 ? s.mount.cam_from_gripper()
+                                            : sim.online_shot(shot_seed, sim.draw_disturbance(0, rng)).cam_from_gripper;
       const Eigen::Vector3d centre = T.inverse().translation();
       for (double r : {0.0002, 0.0005}) {
         s.fingers.edge_radius_m = r;
@@ -306,7 +307,8 @@ TEST(Corners, ADefocusedCameraKeepsItsCorners) {
     Errors e;
     int visible = 0;
     for (int i = 0; i < 10; ++i) {
-      const Shot shot = sim.online_shot(rng(), sim.draw_disturbance(size_t(i % 2), rng));
+      const std::uint64_t shot_seed = rng();  // before the disturbance's draws, on any compiler
+      const Shot shot = sim.online_shot(shot_seed, sim.draw_disturbance(size_t(i % 2), rng));
       const Frame f = sim.render(shot);
       const auto obs = extract_corners(f.image, s.camera, corner_models(s, shot.cam_from_gripper), shot.cam_from_gripper);
       for (size_t k = 0; k < obs.size(); ++k) {
@@ -349,7 +351,8 @@ TEST(Corners, AGammaEncodingCameraIsFittedInLinearLight) {
                 std::vector<int>(s.gripper_points.size(), 0), {}},
         as_told = as_linear;
     for (int i = 0; i < 10; ++i) {
-      const Shot shot = sim.online_shot(rng(), sim.draw_disturbance(size_t(i) % s.cases.size(), rng));
+      const std::uint64_t shot_seed = rng();  // before the disturbance's draws, on any compiler
+      const Shot shot = sim.online_shot(shot_seed, sim.draw_disturbance(size_t(i) % s.cases.size(), rng));
       const Frame f = sim.render(shot);
       const auto models = corner_models(s, shot.cam_from_gripper);
       for (auto* b : {&as_linear, &as_told}) {
@@ -479,7 +482,8 @@ TEST(Corners, AFingertipEdgeBesideADiscIsNotBroken) {
   std::mt19937_64 rng(s.seed + 4);
   Errors e;
   for (int i = 0; i < 20; ++i) {
-    const Shot shot = sim.online_shot(rng(), sim.draw_disturbance(size_t(i) % s.cases.size(), rng));
+    const std::uint64_t shot_seed = rng();  // before the disturbance's draws, on any compiler
+    const Shot shot = sim.online_shot(shot_seed, sim.draw_disturbance(size_t(i) % s.cases.size(), rng));
     const Frame f = sim.render(shot);
     const auto obs = extract_corners(f.image, s.camera, corner_models(s, shot.cam_from_gripper), shot.cam_from_gripper);
     for (size_t k = 0; k < obs.size(); ++k) e.add(obs[k], f.truth.corners[k]);
@@ -618,7 +622,8 @@ TEST(CornerSides, SideEdgesOfTheInnerFrontCornersAgreeWithTheTruth) {
   int lines = 0, refused_outer = 0, refused_crease = 0;
   double worst = 0.0, z2 = 0.0, len = 0.0;
   for (int i = 0; i < 8; ++i) {
-    const Shot shot = sim.online_shot(rng(), sim.draw_disturbance(size_t(i % 2), rng));
+    const std::uint64_t shot_seed = rng();  // before the disturbance's draws, on any compiler
+    const Shot shot = sim.online_shot(shot_seed, sim.draw_disturbance(size_t(i % 2), rng));
     const Frame f = sim.render(shot);
     const auto models = corner_models(paper(), shot.cam_from_gripper);
     const auto obs = extract_corners(f.image, paper().camera, models, shot.cam_from_gripper);
@@ -733,7 +738,8 @@ TEST(Corners, EdgePointsKnowTheirOwnScatter) {
       std::mt19937_64 rng(17);
       std::vector<double> ratio;
       for (int i = 0; i < 8; ++i) {
-        const Shot shot = sim.online_shot(rng(), sim.draw_disturbance(size_t(i) % s.cases.size(), rng));
+        const std::uint64_t shot_seed = rng();  // before the disturbance's draws, on any compiler
+        const Shot shot = sim.online_shot(shot_seed, sim.draw_disturbance(size_t(i) % s.cases.size(), rng));
         const Frame f = sim.render(shot);
         for (const auto& o : extract_corners(f.image, s.camera, corner_models(s, shot.cam_from_gripper),
                                              shot.cam_from_gripper))
