@@ -79,10 +79,11 @@ imaging:                    # a webcam in office light
 noise:
   corner_sigma_px: 0.06
   # The PCC corners' detector-covariance scale measured on this set-up (`evaluate --mode offline
-  # --trials 8`: 1.933, uncertain by about a quarter over so few trials); the single-view focal
-  # excess stays at its default (0.64): the discs' f scatter is about the white-noise prediction here
-  # (1.01 over 8 trials), so the default is conservative, and so few trials cannot set it.
-  pcc_corner_cov_scale: 1.93
+  # --trials 100`: 1.483; the paper's scenario measures 1.25 and Franka's 1.22 in the same run,
+  # near their 1.30 and 1.21); the single-view focal excess stays at its default (0.64): the discs'
+  # f scatter is 1.81 times the white-noise prediction here over 100 trials, near the 1.64 the
+  # default gives.
+  pcc_corner_cov_scale: 1.48
 
 cases:
   - name: strap_slip
