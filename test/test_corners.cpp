@@ -157,10 +157,9 @@ TEST(CornerModels, RoundedEdgeLinesMeetWhereTheOutlinesCross) {
           const auto sharp = project(cam, T * m.in_gripper);
           const auto got = edge_line_corner_px(cam, m, T);
           ASSERT_TRUE(sharp && got) << m.name;
-          Scenario flat = s;
-          flat.fingers.edge_radius_m = 0.0;
-          for (const CornerModel& f : corner_models(flat, T))
-            if (f.name == m.name) EXPECT_LT((*edge_line_corner_px(cam, f, T) - *sharp).norm(), 1e-9) << m.name;
+          CornerModel flat = m;  // the same corner of sharp fingers
+          flat.edge_radius_m = 0.0;
+          EXPECT_LT((*edge_line_corner_px(cam, flat, T) - *sharp).norm(), 1e-9) << m.name;
           // The finger box of this corner, shrunk by r.
           const Fingers& fg = s.fingers;
           const double a = 0.5 * fg.opening_m, b = a + fg.thickness_m, sx = m.in_gripper.x() > 0 ? 1.0 : -1.0;

@@ -193,18 +193,17 @@ CornerStats run(const Scenario& s, const std::string& label, bool online, Predic
         ++st.invented;
         continue;
       }
-      const Eigen::Vector2d& truth = t.px;
       if (s.fingers.edge_radius_m > 0.0) {
         // The offset the extractor corrects: where the rounded edges' lines meet, from the sharp corner.
         const auto q = edge_line_corner_px(s.camera, true_models[k], shot.cam_from_gripper);
         if (!q) throw std::logic_error("corner evaluation: no edge-line corner for visible corner '" + t.name + "'");
-        round2 += (*q - truth).squaredNorm();
+        round2 += (*q - t.px).squaredNorm();
       }
-      const double e = (obs[k].px - truth).norm();
+      const double e = (obs[k].px - t.px).norm();
       sq += e * e;
       st.worst_px = std::max(st.worst_px, e);
       ++st.found;
-      err_sum[k] += obs[k].px - truth;
+      err_sum[k] += obs[k].px - t.px;
       ++err_n[k];
       crb2 += std::pow(corner_crb(s, spread, expected, true_models[k], shot.cam_from_gripper).rms_px, 2);
     }
