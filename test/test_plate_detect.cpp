@@ -678,12 +678,10 @@ struct Shortfall {
   double min_recall, max_rms;
 };
 const Shortfall kShortfalls[] = {
-    {"paper", "marks_digits_lines", 0.50, 0.06},  // a line under each disc and its digits beside it
     {"paper", "read_noise_8", 0.975, 0.05},
     {"webcam", "nominal", 0.98, 0.05},  // discs whose rim nearly touches the image border
     {"webcam", "shadow_3to1", 0.97, 0.09},
-    {"webcam", "marks_digits", 0.97, 0.05},
-    {"webcam", "marks_digits_lines", 0.90, 0.06},
+    {"webcam", "marks_digits_lines", 0.91, 0.05},  // marks a pixel or two off the rims of small discs
     {"webcam", "gamma22_auto_exposure", 0.98, 0.05},
     {"webcam", "read_noise_8", 0.975, 0.05},
 };

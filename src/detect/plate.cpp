@@ -700,8 +700,7 @@ std::optional<Centroid> coverage_centroid(const cv::Mat& gray, const Blob& blob,
   // The disc level D: the median of the disc's inner half.
   std::nth_element(disc_grey.begin(), disc_grey.begin() + long(disc_grey.size() / 2), disc_grey.end());
   const double D = disc_grey[disc_grey.size() / 2];
-  // The board level B: linear in u, v; refitted once without the ring
-  // pixels far off it.
+  // The board level B: linear in u, v, on the ring's plain board.
   auto fit = [&](const std::vector<char>& skip) {
     Eigen::Matrix3d N = Eigen::Matrix3d::Zero();
     Eigen::Vector3d rhs = Eigen::Vector3d::Zero();
@@ -728,10 +727,37 @@ std::optional<Centroid> coverage_centroid(const cv::Mat& gray, const Blob& blob,
   };
   classify();
   const bool clean = off_board <= ring.size() / 100;
+  // The patch around c0 that the masks below are drawn on.
+  const int side = 2 * r + 3;
+  const cv::Point origin(int(c0.x()) - r - 1, int(c0.y()) - r - 1);
+  auto patch_at = [&](const Eigen::Vector3d& p) {
+    return cv::Point(int(std::lround(c0.x() + p.x())) - origin.x, int(std::lround(c0.y() + p.y())) - origin.y);
+  };
   if (!clean) {
-    // Fit again on the plain board only (a mark or finger pulls the first fit).
-    const std::vector<char> skip = off;
-    board = fit(skip);
+    // Marks in the ring pull a least-squares fit towards their ink, by a
+    // quarter of the contrast and more where they surround the disc (digits
+    // on both sides, a line under it), and then the plain board reads as
+    // off it. So the fit is repeated without the ring pixels darker than it
+    // by a quarter of the contrast, grown by 2 px (a stroke's blurred
+    // flanks), until that set settles; then both sides are classified.
+    std::vector<char> skip(ring.size(), 0);
+    const cv::Mat grow = cv::getStructuringElement(cv::MORPH_ELLIPSE, {5, 5});
+    for (int iter = 0; iter < 6; ++iter) {
+      const double contrast = board(0) - D;
+      cv::Mat dark = cv::Mat::zeros(side, side, CV_8U);
+      for (size_t i = 0; i < ring.size(); ++i)
+        if (B_at(ring[i].x(), ring[i].y()) - ring[i].z() > 0.25 * contrast) dark.at<std::uint8_t>(patch_at(ring[i])) = 255;
+      cv::dilate(dark, dark, grow);
+      std::vector<char> next(ring.size());
+      size_t kept = 0;
+      for (size_t i = 0; i < ring.size(); ++i) {
+        next[i] = dark.at<std::uint8_t>(patch_at(ring[i])) != 0;
+        kept += !next[i];
+      }
+      if (next == skip || double(kept) < 0.4 * ring_area) break;
+      skip = std::move(next);
+      board = fit(skip);
+    }
     classify();
     if (double(ring.size() - off_board) < 0.4 * ring_area) {
       *why = "its board ring is mostly covered (a mark, a finger or the image border)";
@@ -770,8 +796,6 @@ std::optional<Centroid> coverage_centroid(const cv::Mat& gray, const Blob& blob,
 
   // The foreign pixels (with room for their blur) on a patch around c0, as
   // a smooth weight F in [0, 1]; pixels outside the image are foreign too.
-  const int side = 2 * r + 3;
-  const cv::Point origin(int(c0.x()) - r - 1, int(c0.y()) - r - 1);
   const int ri = int(std::ceil(inner.maxCoeff()));
   const bool cut = c0.x() - ri - 2 < 0 || c0.y() - ri - 2 < 0 || c0.x() + ri + 2 > gray.cols - 1 ||
                    c0.y() + ri + 2 > gray.rows - 1;
@@ -802,9 +826,7 @@ std::optional<Centroid> coverage_centroid(const cv::Mat& gray, const Blob& blob,
           *why = "something brighter than the board is beside it";
           return std::nullopt;
         }
-        const int u = int(std::lround(c0.x() + ring[i].x())) - origin.x,
-                  v = int(std::lround(c0.y() + ring[i].y())) - origin.y;
-        if (u >= 0 && v >= 0 && u < side && v < side) mask.at<std::uint8_t>(v, u) = 255;
+        mask.at<std::uint8_t>(patch_at(ring[i])) = 255;
       }
     for (int b = 0; b < side; ++b) {
       const int v = origin.y + b;
@@ -834,8 +856,7 @@ std::optional<Centroid> coverage_centroid(const cv::Mat& gray, const Blob& blob,
     // would bias the disc without being masked.
     size_t uneven = 0, plain = 0;
     for (size_t i = 0; i < ring.size(); ++i) {
-      const int a = int(std::lround(c0.x() + ring[i].x())) - origin.x, b = int(std::lround(c0.y() + ring[i].y())) - origin.y;
-      if (a < 0 || b < 0 || a >= side || b >= side || foreign.at<float>(b, a) > 0.01f) continue;
+      if (foreign.at<float>(patch_at(ring[i])) > 0.01f) continue;
       ++plain;
       uneven += std::abs(ring[i].z() - B_at(ring[i].x(), ring[i].y())) > 0.12 * contrast;
     }
