@@ -39,7 +39,14 @@ std::vector<char> lmeds_start(const std::vector<EdgePoint>& pts) {
       if (dq.norm() < 1e-6) continue;
       const float nx = float(-dq.y() / dq.norm()), ny = float(dq.x() / dq.norm());
       const float px = float(pts[i].q.x()), py = float(pts[i].q.y());
-      for (size_t j = 0; j < m; ++j) r[j] = std::abs(nx * (sx[j] - px) + ny * (sy[j] - py));
+      // The median is below the best so far only if more than half the
+      // distances are: the selection runs only then.
+      size_t below = 0;
+      for (size_t j = 0; j < m; ++j) {
+        r[j] = std::abs(nx * (sx[j] - px) + ny * (sy[j] - py));
+        below += r[j] < best;
+      }
+      if (below <= m / 2) continue;
       std::nth_element(r, r + m / 2, r + m);
       if (r[m / 2] < best) best = r[m / 2], bp = pts[i].q, bn = Eigen::Vector2d(nx, ny);
     }
@@ -118,11 +125,14 @@ std::vector<EdgePoint> straight_edge(const std::vector<Peak>& peaks, const Eigen
   std::mt19937 rng(12345);  // fixed: extraction is deterministic
   std::uniform_int_distribution<size_t> pick(0, peaks.size() - 1);
   const double cos_max = std::cos(max_turn_rad);
+  // A line through a peak of every scan line cannot be beaten, in count or in
+  // spread: the search stops there (on a clean edge, after a few tries).
+  int lines = 0;
+  for (size_t i = 0; i < peaks.size(); ++i) lines += i == 0 || peaks[i].line != peaks[i - 1].line;
   int best_count = 0;
   double best_spread = 0.0;
   Eigen::Vector2d best_p = Eigen::Vector2d::Zero(), best_n = Eigen::Vector2d::Zero();
-  std::vector<double> line_best;
-  for (int it = 0; it < 80; ++it) {
+  for (int it = 0; it < 80 && best_count < lines; ++it) {
     const Peak& a = peaks[pick(rng)];
     const Peak& b = peaks[pick(rng)];
     if (a.line == b.line) continue;
