@@ -682,7 +682,6 @@ const Shortfall kShortfalls[] = {
     {"webcam", "nominal", 0.98, 0.05},  // discs whose rim nearly touches the image border
     {"webcam", "shadow_3to1", 0.97, 0.09},
     {"webcam", "marks_digits_lines", 0.91, 0.05},  // marks a pixel or two off the rims of small discs
-    {"webcam", "gamma22_auto_exposure", 0.98, 0.05},
     {"webcam", "read_noise_8", 0.975, 0.05},
 };
 
@@ -717,6 +716,22 @@ TEST_P(HarshImaging, WebcamFindsTheDiscsAccurately) {
   const HarshRow& row = kHarshRows[GetParam()];
   const Recall r = run_row(webcam_scenario(), row, 6, 5100 + std::uint64_t(GetParam()));
   expect_harsh_targets(r, "webcam", row.name);
+}
+
+// The Baxter scenario's plate: 4 mm discs, 10-20 px across on a 640 x 480
+// webcam, its rim's blur a large part of each. A gamma curve shrinks the
+// thresholded blob of such a disc much more than its coverage, so the
+// coverage is checked against its own moments, not against the blob.
+TEST(SmallDiscs, AGammaCurveWithAutoExposureLosesNone) {
+  const Scenario s = load_scenario(std::string(SELFVIEW_SOURCE_DIR) + "/config/scenarios/baxter_c920.yaml");
+  for (const HarshRow& row : kHarshRows) {
+    if (std::string(row.name) != "nominal" && std::string(row.name) != "gamma22_auto_exposure") continue;
+    const Recall r = run_row(s, row, 10, 6100);
+    EXPECT_GE(r.recall(), 0.99) << row.name;
+    EXPECT_EQ(r.invented, 0) << row.name;
+    EXPECT_EQ(r.wrong_index, 0) << row.name;
+    EXPECT_LE(r.err.rms(), 0.05) << row.name;
+  }
 }
 
 INSTANTIATE_TEST_SUITE_P(Rows, HarshImaging, ::testing::Range(0, int(std::size(kHarshRows))),

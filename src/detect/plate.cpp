@@ -884,9 +884,12 @@ std::optional<Centroid> coverage_centroid(const cv::Mat& gray, const Blob& blob,
   Eigen::Vector2d c = c0;
   Centroid out;
   double kept_fraction = 1.0;
+  Eigen::Matrix2d moment = Eigen::Matrix2d::Zero();  // the coverage's second moment about c0 (plain case)
+  double band_px = 0.0;                              // its rim band's pixels (plain case)
   for (int iter = 0; iter < 8; ++iter) {
     Eigen::Vector2d sum = Eigen::Vector2d::Zero();
-    double wsum = 0.0, disc_px = 0.0, disc_kept = 0.0;
+    double wsum = 0.0, disc_px = 0.0, disc_kept = 0.0, m_uu = 0.0, m_uv = 0.0, m_vv = 0.0;
+    int band = 0;  // pixels of the rim's 10-90 % band (plain case)
     for (int v = int(c.y()) - ri; v <= int(c.y()) + ri + 1; ++v) {
       int u0, u1;
       const bool inside_rows = v >= 0 && v < gray.rows;
@@ -903,6 +906,9 @@ std::optional<Centroid> coverage_centroid(const cv::Mat& gray, const Blob& blob,
           const double cover = std::clamp((B - row[u]) / (B - D), 0.0, 1.0);
           sum += cover * Eigen::Vector2d(u, v);
           wsum += cover;
+          const double du = u - c0.x();
+          m_uu += cover * du * du, m_uv += cover * du * dv, m_vv += cover * dv * dv;
+          band += cover > 0.1 && cover < 0.9;
         }
         continue;
       }
@@ -925,6 +931,9 @@ std::optional<Centroid> coverage_centroid(const cv::Mat& gray, const Blob& blob,
     }
     const Eigen::Vector2d next = sum / wsum;
     out.area = wsum / kept_fraction;
+    moment << m_uu, m_uv, m_uv, m_vv;
+    moment /= wsum;
+    band_px = band;
     const double moved = (next - c).norm();
     c = next;
     if ((c - c0).norm() > w.margin) {
@@ -933,11 +942,32 @@ std::optional<Centroid> coverage_centroid(const cv::Mat& gray, const Blob& blob,
     }
     if (moved < 1e-3) break;
   }
-  // The coverage's area must agree with the blob's (threshold and blur aside).
-  const double blob_area = M_PI * semi.prod();
-  if (out.area < 0.7 * blob_area || out.area > 1.5 * blob_area) {
-    *why = "its dark area does not match the blob's";
-    return std::nullopt;
+  if (foreign.empty()) {
+    // A disc's coverage is its ellipse blurred: the ellipse's second moments
+    // (a^2 / 4, b^2 / 4 along its axes) plus the blur's variance s^2 (s from
+    // the width of the rim's 10-90 % band, its pixels over the rim's length:
+    // 2.563 s for a Gaussian). The area they give, 4 pi sqrt(det(M - s^2 I)),
+    // must agree with the coverage's sum: a test of the shape that holds for
+    // a small blurred disc and under a gamma curve alike, where the
+    // thresholded blob's area does not.
+    const Eigen::Vector2d m = c - c0;
+    const double a = semi(0), b = semi(1);
+    const double perimeter = M_PI * (3.0 * (a + b) - std::sqrt((3.0 * a + b) * (a + 3.0 * b)));
+    const double s2 = std::pow(band_px / perimeter / 2.563, 2);
+    const double det = (moment - m * m.transpose() - s2 * Eigen::Matrix2d::Identity()).determinant();
+    const double shape_area = det > 0.0 ? 4.0 * M_PI * std::sqrt(det) : 0.0;
+    if (!(out.area > 0.8 * shape_area && out.area < 1.25 * shape_area)) {
+      *why = "its coverage is not a blurred ellipse's (area " + std::to_string(out.area) + " px, its moments' " +
+             std::to_string(shape_area) + " px)";
+      return std::nullopt;
+    }
+  } else {
+    // Measured on its clean part: the coverage's area must agree with the blob's (threshold and blur aside).
+    const double blob_area = M_PI * semi.prod();
+    if (out.area < 0.7 * blob_area || out.area > 1.5 * blob_area) {
+      *why = "its dark area does not match the blob's";
+      return std::nullopt;
+    }
   }
   out.px = c;
   out.masked = !foreign.empty();
