@@ -13,10 +13,12 @@
 //     completed with a homography from the plate; of the lattices from a few
 //     seeds the one with most members and fewest holes wins;
 //  3. sub-pixel centres: coverage-weighted centroids, with a linear board
-//     level fitted on a ring around each disc (its local background) and a
-//     robust disc level; ink beside the disc (printed marks) and the image
-//     border are masked point-symmetrically, so such a disc is measured on
-//     its clean part; a disc next to anything else is left out;
+//     level fitted on the plain board of a ring around each disc (its local
+//     background, without the marks in it) and a robust disc level; ink
+//     beside the disc (printed marks) and the image border are masked
+//     point-symmetrically, so such a disc is measured on its clean part; a
+//     disc next to anything else is left out, and so is a plain disc whose
+//     coverage is not a blurred ellipse (its moments' area against its sum);
 //  4. perspective bias: a centroid is the centre of the imaged disc (an
 //     ellipse, further bent by the lens), not the projected disc centre; the
 //     offset predicted from the fitted homography is subtracted.
