@@ -636,6 +636,12 @@ struct EllipseForm {
   }
 };
 
+/// The perimeter of an ellipse of semi-axes a and b (Ramanujan's first
+/// approximation: exact for a circle, within 0.4 % up to 4:1).
+double ellipse_perimeter(double a, double b) {
+  return M_PI * (3.0 * (a + b) - std::sqrt((3.0 * a + b) * (a + 3.0 * b)));
+}
+
 /// Coverage-weighted centroid of a dark disc: coverage (B - I) / (B - D),
 /// clipped to [0, 1], over an elliptical window `w.margin` larger than the
 /// blob, re-centred until the centroid settles. The board level B is fitted
@@ -744,9 +750,10 @@ std::optional<Centroid> coverage_centroid(const cv::Mat& gray, const Blob& blob,
     // flanks), until that set settles; then both sides are classified.
     std::vector<char> skip(ring.size(), 0);
     const cv::Mat grow = cv::getStructuringElement(cv::MORPH_ELLIPSE, {5, 5});
+    cv::Mat dark(side, side, CV_8U);
     for (int iter = 0; iter < 6; ++iter) {
       const double contrast = board(0) - D;
-      cv::Mat dark = cv::Mat::zeros(side, side, CV_8U);
+      dark.setTo(0);
       for (size_t i = 0; i < ring.size(); ++i)
         if (B_at(ring[i].x(), ring[i].y()) - ring[i].z() > 0.25 * contrast) dark.at<std::uint8_t>(patch_at(ring[i])) = 255;
       cv::dilate(dark, dark, grow);
@@ -791,9 +798,7 @@ std::optional<Centroid> coverage_centroid(const cv::Mat& gray, const Blob& blob,
       }
     }
     std::nth_element(count.begin(), count.begin() + 8, count.end());
-    const double a = semi(0), b = semi(1);
-    const double perimeter = M_PI * (3.0 * (a + b) - std::sqrt((3.0 * a + b) * (a + 3.0 * b)));
-    return 16.0 * count[8] / perimeter;
+    return 16.0 * count[8] / ellipse_perimeter(semi(0), semi(1));
   };
 
   // The foreign pixels (with room for their blur) on a patch around c0, as
@@ -953,9 +958,7 @@ std::optional<Centroid> coverage_centroid(const cv::Mat& gray, const Blob& blob,
     // a small blurred disc and under a gamma curve alike, where the
     // thresholded blob's area does not.
     const Eigen::Vector2d m = c - c0;
-    const double a = semi(0), b = semi(1);
-    const double perimeter = M_PI * (3.0 * (a + b) - std::sqrt((3.0 * a + b) * (a + 3.0 * b)));
-    const double s2 = std::pow(band_px / perimeter / 2.563, 2);
+    const double s2 = std::pow(band_px / ellipse_perimeter(semi(0), semi(1)) / 2.563, 2);
     const double det = (moment - m * m.transpose() - s2 * Eigen::Matrix2d::Identity()).determinant();
     const double shape_area = det > 0.0 ? 4.0 * M_PI * std::sqrt(det) : 0.0;
     if (!(out.area > 0.8 * shape_area && out.area < 1.25 * shape_area)) {
