@@ -58,6 +58,20 @@ void BM_ExtractCornersTrackingNoSideLines(benchmark::State& state) {
 }
 BENCHMARK(BM_ExtractCornersTrackingNoSideLines)->Unit(benchmark::kMicrosecond);
 
+// The same with each edge's line from its scan lines only (CornerOptions::pixel_line_fit false): what
+// the fit to every pixel along the edges costs.
+void BM_ExtractCornersTrackingScanLinesOnly(benchmark::State& state) {
+  cv::setNumThreads(1);
+  const Fixture& f = fx();
+  CornerOptions o;
+  o.pixel_line_fit = false;
+  for (auto _ : state) {
+    auto obs = extract_corners(f.frame.image, f.s.camera, f.models, f.shot.cam_from_gripper, o);
+    benchmark::DoNotOptimize(obs.data());
+  }
+}
+BENCHMARK(BM_ExtractCornersTrackingScanLinesOnly)->Unit(benchmark::kMicrosecond);
+
 void BM_ExtractCornersAfterJump(benchmark::State& state) {
   cv::setNumThreads(1);
   const Fixture& f = fx();

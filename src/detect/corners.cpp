@@ -124,7 +124,7 @@ Attempt attempt(const cv::Mat& img, const CameraModel& cam, const Eigen::Vector2
   const double cosang = std::clamp(dir[0].dot(dir[1]), -1.0, 1.0);
   const double tanang = std::tan(std::acos(std::abs(cosang)));
   const double half = radius + 3.0;  // first pass: scan half-width
-  Line lines[2];
+  Line lines[2], scan_lines[2];  // the lines intersected; the scan lines' lines, which the checks use
   for (int k = 0; k < 2; ++k) {
     const Eigen::Vector2d d = dir[k], n(-d.y(), d.x());
     const Eigen::Vector2d other = dir[1 - k];
@@ -151,6 +151,7 @@ Attempt attempt(const cv::Mat& img, const CameraModel& cam, const Eigen::Vector2
       *hi = other_side > 0 ? std::min(half, limit) : half;
     };
     int scanned = 0;
+    double fine_width = 0.0;
     // Every other scan line is enough for the RANSAC hypothesis.
     const ScanPattern coarse_pattern{near, std::min(far, near + kCoarseSpanPx), 2.0 * step};
     const std::vector<Peak> coarse = scan_edge(img, cam, centre, d, coarse_pattern, o, 1.0, wide, &scanned);
@@ -180,6 +181,7 @@ Attempt attempt(const cv::Mat& img, const CameraModel& cam, const Eigen::Vector2
           o.step_fit ? scan_runs(img, cam, centre, d, fine, o, narrow, &scanned, flank_inner, blur.blur_scale)
                : scan_edge(img, cam, centre, d, fine, o, 0.5, narrow, &scanned, flank_inner);
       pts = strongest_per_line(close);
+      fine_width = median_width(close);
     }
     at.q.scanned[k] = scanned;
     const auto line = fit_line(pts, o.min_edge_points);
@@ -192,7 +194,7 @@ Attempt attempt(const cv::Mat& img, const CameraModel& cam, const Eigen::Vector2
       const Eigen::Vector2d b = centre + s * d;
       in_image += cam.in_image(b + (half + 3.0) * n) && cam.in_image(b - (half + 3.0) * n);
     }
-    lines[k] = *line;
+    lines[k] = scan_lines[k] = *line;
     at.q.residual_px[k] = line->residual;
     at.q.point_sigma_px[k] = line->point_sigma;
     at.q.inliers[k] = line->inliers;
@@ -215,12 +217,41 @@ Attempt attempt(const cv::Mat& img, const CameraModel& cam, const Eigen::Vector2
       at.reason = "edge " + std::to_string(k) + ": not in the predicted direction";
       return at;
     }
+    if (o.step_fit && o.pixel_line_fit) {
+      // The line again, from every pixel run it crosses between the scan lines that kept their
+      // points (fit_edge_pixels); where that fit fails, the scan lines' line stands.
+      EdgeBand band;
+      band.centre = centre, band.d = d, band.near = near, band.far = far;
+      band.half = 3.5 * blur.blur_scale, band.clear = flank_inner;
+      band.avoid.push_back(dir[1 - k]);
+      if (side) band.avoid.push_back(*side);
+      const Eigen::Vector2d ln(-line->dir.y(), line->dir.x());
+      const double tol = std::max(kMinInlierPx, 3.0 * line->residual);
+      for (const EdgePoint& e : pts)
+        if (std::abs(ln.dot(e.q - line->point)) <= tol) band.support.push_back(e.s);
+      std::sort(band.support.begin(), band.support.end());
+      band.reach = 0.5 * fine.step * fine.middle + 1.0;
+      const double w0 = fine_width > 0.0 ? fine_width : 0.8 * blur.blur_scale;
+      if (const auto f = fit_edge_pixels(img, cam, *line, band, w0, o.gamma)) {
+        // Kept only where it agrees with the scan lines' line at both ends of the edge, within three
+        // of that line's standard deviations there: a fit drawn off by something in the band the
+        // scan lines' flank tests refused (a shadow's edge, a disc touching the finger) is not taken.
+        const Eigen::Vector2d fn(-f->dir.y(), f->dir.x());
+        bool agrees = true;
+        for (const double s_end : {near, far}) {
+          const Eigen::Vector2d q = to_ideal(cam, centre + s_end * d);
+          const Eigen::Vector2d on_scan = line->point + line->dir.dot(q - line->point) * line->dir;
+          agrees = agrees && std::abs(fn.dot(on_scan - f->point)) <= 3.0 * std::sqrt(offset_variance(*line, on_scan));
+        }
+        if (agrees) lines[k].point = f->point, lines[k].dir = f->dir;
+      }
+    }
   }
   for (int k = 0; k < 2; ++k) {
     at.q.edge_point[k] = lines[k].point;
     at.q.edge_dir[k] = lines[k].dir;
   }
-  at.q.angle_deg = std::acos(std::min(1.0, std::abs(lines[0].dir.dot(lines[1].dir)))) * 180.0 / M_PI;
+  at.q.angle_deg = std::acos(std::min(1.0, std::abs(scan_lines[0].dir.dot(scan_lines[1].dir)))) * 180.0 / M_PI;
   at.q.gradient = 0.5 * (lines[0].gradient + lines[1].gradient);
   if (at.q.angle_deg < o.min_angle_deg) {
     at.reason = "edges too close to parallel";
@@ -241,9 +272,9 @@ Attempt attempt(const cv::Mat& img, const CameraModel& cam, const Eigen::Vector2
   // pixels differ by well under 1% in scale here; the ideal figure is kept.)
   {
     Eigen::Matrix2d N;
-    N << -lines[0].dir.y(), lines[0].dir.x(), -lines[1].dir.y(), lines[1].dir.x();
+    N << -scan_lines[0].dir.y(), scan_lines[0].dir.x(), -scan_lines[1].dir.y(), scan_lines[1].dir.x();
     const Eigen::Matrix2d Ni = N.inverse();
-    const Eigen::Vector2d v(offset_variance(lines[0], corner_ideal), offset_variance(lines[1], corner_ideal));
+    const Eigen::Vector2d v(offset_variance(scan_lines[0], corner_ideal), offset_variance(scan_lines[1], corner_ideal));
     at.q.covariance_px2 = Ni * v.asDiagonal() * Ni.transpose();
     at.q.std_px = std::sqrt(Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(at.q.covariance_px2).eigenvalues()(1));
     if (!(at.q.std_px <= o.max_std_px)) {

@@ -3,8 +3,11 @@
 #include "corners_internal.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
+
+#include <Eigen/Cholesky>
 
 namespace selfview::detect::corner_detail {
 
@@ -292,6 +295,191 @@ EdgeBlur edge_blur(const cv::Mat& img, const CameraModel& cam, const Eigen::Vect
   b.blur_scale = std::max(1.0, from_fits / kFlankInnerPx);
   b.flank_inner = std::max(b.flank_inner, from_fits);
   return b;
+}
+
+
+namespace {
+struct Buffers {
+  std::vector<float> t, s, g;
+  std::vector<int> first;
+  std::vector<std::array<double, 6>> run;  // per run: n00, n01, n11, g0, g1, residual sum of squares
+  std::vector<int> m;
+  std::vector<char> keep;
+  std::vector<double> sorted;
+};
+}  // namespace
+
+std::optional<EdgeFit> fit_edge_pixels(const cv::Mat& img, const CameraModel& cam, const Line& start,
+                                       const EdgeBand& band, double w0, double gamma) {
+  static const NormalTable table;
+  const float* linear = gamma != 1.0 ? linearising_table(gamma) : nullptr;
+  const Eigen::Vector2d d = band.d;
+  const bool columns = std::abs(d.x()) >= std::abs(d.y());
+  const int run_len = columns ? img.rows : img.cols, across = columns ? img.cols : img.rows;
+  // The start line, oriented along d, about its point level with `centre` (ideal px).
+  const Eigen::Vector2d u = start.dir.dot(d) >= 0 ? start.dir : Eigen::Vector2d(-start.dir);
+  const Eigen::Vector2d nrm(-u.y(), u.x());
+  const Eigen::Vector2d P = start.point + u.dot(to_ideal(cam, band.centre) - start.point) * u;
+  // The line's distorted image, every kKnot px along it; between knots it is taken as straight (the
+  // lens bends it by far less than a thousandth of a pixel over that length).
+  constexpr double kKnot = 4.0;
+  std::vector<std::pair<double, Eigen::Vector2d>> knots;
+  for (double s = band.near;; s = std::min(band.far, s + kKnot)) {
+    if (const auto q = from_ideal(cam, P + s * u)) knots.emplace_back(s, *q);
+    if (s >= band.far) break;
+  }
+  if (knots.size() < 2) return std::nullopt;
+  const int hf = int(std::ceil(band.half / std::max(columns ? std::abs(d.x()) : std::abs(d.y()), 0.5)));
+  // The band's pixels, run by run: their offset across the start line and position along it (ideal
+  // px, from P), their grey; first[k] is where run k's pixels begin.
+  // (Thread-local buffers, reached once: in position-independent code every access to a thread_local
+  // costs a call.)
+  thread_local Buffers buffers;
+  std::vector<float>&T = buffers.t, &S = buffers.s, &G = buffers.g;
+  std::vector<int>& first = buffers.first;
+  T.clear(), S.clear(), G.clear(), first.clear();
+  int last = std::numeric_limits<int>::min();
+  size_t sup = 0;
+  for (size_t kn = 0; kn + 1 < knots.size(); ++kn) {
+    const Eigen::Vector2d &a = knots[kn].second, &b = knots[kn + 1].second;
+    const double ra = columns ? a.x() : a.y(), rb = columns ? b.x() : b.y();
+    if (std::abs(rb - ra) < 1e-9) continue;
+    const int lo = int(std::ceil(std::min(ra, rb) - 0.5)), hi = int(std::floor(std::max(ra, rb) - 0.5 + 1.0));
+    for (int step = 0; step <= hi - lo; ++step) {
+      const int r = ra < rb ? lo + step : hi - step;
+      const double f = (r - ra) / (rb - ra);
+      if (r == last || f < 0.0 || f > 1.0 || r < 0 || r >= across) continue;
+      const double s = knots[kn].first + f * (knots[kn + 1].first - knots[kn].first);
+      // The supporting scan lines ascend, and so does s (but for the last run of a knot segment, met
+      // again at the next one's start): a search from the previous one's position.
+      while (sup > 0 && band.support[sup - 1] >= s - band.reach) --sup;
+      while (sup < band.support.size() && band.support[sup] < s - band.reach) ++sup;
+      if (sup == band.support.size() || band.support[sup] > s + band.reach) continue;
+      last = r;
+      const double cross = columns ? a.y() + f * (b.y() - a.y()) : a.x() + f * (b.x() - a.x());
+      const int k0 = int(std::lround(cross)) - hf, k1 = int(std::lround(cross)) + hf;
+      if (k0 < 0 || k1 >= run_len) continue;
+      bool clear = true;
+      for (int k = k0; k <= k1 && clear; k += k1 - k0) {  // the run's two ends bound its distances to a ray
+        const Eigen::Vector2d rel = (columns ? Eigen::Vector2d(r, k) : Eigen::Vector2d(k, r)) - band.centre;
+        for (const Eigen::Vector2d& v : band.avoid) {
+          const double dist = v.dot(rel) <= 0.0 ? rel.norm() : std::abs(v.x() * rel.y() - v.y() * rel.x());
+          clear = clear && dist >= band.clear;
+        }
+      }
+      if (!clear) continue;
+      // Ideal coordinates along the run, interpolated between its end pixels (the lens's curvature over
+      // a dozen pixels is far below a thousandth of one).
+      const Eigen::Vector2d q0 = to_ideal(cam, columns ? Eigen::Vector2d(r, k0) : Eigen::Vector2d(k0, r)) - P;
+      const Eigen::Vector2d q1 = to_ideal(cam, columns ? Eigen::Vector2d(r, k1) : Eigen::Vector2d(k1, r)) - P;
+      const Eigen::Vector2d dq = (q1 - q0) / double(k1 - k0);
+      const double t0 = nrm.dot(q0), dt = nrm.dot(dq), s0 = u.dot(q0), ds = u.dot(dq);
+      const size_t begin = T.size();
+      for (int k = k0; k <= k1; ++k) {
+        const double t = t0 + (k - k0) * dt;
+        if (std::abs(t) > band.half) continue;
+        const std::uint8_t v = columns ? img.ptr<std::uint8_t>(k)[r] : img.ptr<std::uint8_t>(r)[k];
+        T.push_back(float(t)), S.push_back(float(s0 + (k - k0) * ds)), G.push_back(linear ? linear[v] : float(v));
+      }
+      if (T.size() - begin >= 4) first.push_back(int(begin));
+      else T.resize(begin), S.resize(begin), G.resize(begin);
+    }
+  }
+  const int runs = int(first.size());
+  first.push_back(int(T.size()));
+  if (runs < 6) return std::nullopt;
+  // About the pixels' mean position along the line the offset and the angle are uncorrelated.
+  double s_mean = 0.0;
+  for (const float s : S) s_mean += s;
+  s_mean /= double(S.size());
+  for (float& s : S) s = float(s - s_mean);
+  double s_max = 1.0;
+  for (const float s : S) s_max = std::max(s_max, double(std::abs(s)));
+
+  auto& run = buffers.run;
+  auto& run_m = buffers.m;
+  auto& keep = buffers.keep;
+  run.resize(size_t(runs));
+  run_m.resize(size_t(runs));
+  keep.assign(size_t(runs), 1);
+  const double inv_w = 1.0 / w0;
+  double o = 0.0, th = 0.0;
+  // The normal equations in (offset, angle), the residual sum of squares, its pixels and runs.
+  double n00 = 0, n01 = 0, n11 = 0, rr = 0;
+  int n = 0, used = 0;
+  bool converged = false;
+  for (int it = 0; it < 4 && !converged; ++it) {
+    for (int k = 0; k < runs; ++k) {
+      const int b = first[size_t(k)], m = first[size_t(k) + 1] - b;
+      run_m[size_t(k)] = 0;
+      if (!keep[size_t(k)]) continue;
+      const float *t = &T[size_t(b)], *sp = &S[size_t(b)], *gp = &G[size_t(b)];
+      // One pass of sums. With the run's A and H solved from span{1, E}, its residual r is orthogonal
+      // to 1 and E, so the projected normal equations and gradient need only these: J = c F (s),
+      // c = -H / w, F the density at each pixel.
+      double sE = 0, sEE = 0, sP = 0, sEP = 0, sPP = 0;
+      double sF = 0, sEF = 0, sFs = 0, sEFs = 0, sFF = 0, sFFs = 0, sFFss = 0, sFP = 0, sFsP = 0;
+      for (int j = 0; j < m; ++j) {
+        double e, f;
+        table.eval((t[j] - o - th * sp[j]) * inv_w, &e, &f);
+        const double p = gp[j], sj = sp[j], fs = f * sj;
+        sE += e, sEE += e * e, sP += p, sEP += e * p, sPP += p * p;
+        sF += f, sEF += e * f, sFs += fs, sEFs += e * fs, sFF += f * f, sFFs += f * fs, sFFss += fs * fs;
+        sFP += f * p, sFsP += fs * p;
+      }
+      const double s1 = m, det = s1 * sEE - sE * sE;
+      if (!(det > 1e-6 * s1 * s1)) continue;  // the step is not inside the run
+      const double A = (sEE * sP - sE * sEP) / det, H = (s1 * sEP - sE * sP) / det;
+      const double c = -H * inv_w;
+      // M^-1 [sum J; sum E J] for the two columns (offset: F, angle: F s).
+      const double a0 = (sEE * sF - sE * sEF) / det, b0 = (s1 * sEF - sE * sF) / det;
+      const double a1 = (sEE * sFs - sE * sEFs) / det, b1 = (s1 * sEFs - sE * sFs) / det;
+      run[size_t(k)] = {c * c * (sFF - a0 * sF - b0 * sEF), c * c * (sFFs - a0 * sFs - b0 * sEFs),
+                        c * c * (sFFss - a1 * sFs - b1 * sEFs), c * (sFP - A * sF - H * sEF),
+                        c * (sFsP - A * sFs - H * sEFs), std::max(0.0, sPP - A * sP - H * sEP)};
+      run_m[size_t(k)] = m;
+    }
+    if (it == 0) {
+      // A run whose residual at the start is over six times the median run's (a disc rim or a mark in
+      // the band) is left out.
+      auto& sorted = buffers.sorted;
+      sorted.clear();
+      for (int k = 0; k < runs; ++k)
+        if (run_m[size_t(k)]) sorted.push_back(run[size_t(k)][5] / run_m[size_t(k)]);
+      if (sorted.size() < 6) return std::nullopt;
+      std::nth_element(sorted.begin(), sorted.begin() + long(sorted.size() / 2), sorted.end());
+      const double limit = 6.0 * sorted[sorted.size() / 2] + 1e-6;
+      for (int k = 0; k < runs; ++k)
+        if (run_m[size_t(k)] && run[size_t(k)][5] > limit * run_m[size_t(k)]) keep[size_t(k)] = 0;
+    }
+    n00 = n01 = n11 = rr = 0.0;
+    double g0 = 0, g1 = 0;
+    n = used = 0;
+    for (int k = 0; k < runs; ++k) {
+      const int m = run_m[size_t(k)];
+      if (!m || !keep[size_t(k)]) continue;
+      const auto& c = run[size_t(k)];
+      n00 += c[0], n01 += c[1], n11 += c[2], g0 += c[3], g1 += c[4], rr += c[5], n += m, ++used;
+    }
+    const double det = n00 * n11 - n01 * n01;
+    if (used < 6 || !(det > 1e-12 * n00 * n11)) return std::nullopt;
+    const double d0 = (n11 * g0 - n01 * g1) / det, d1 = (n00 * g1 - n01 * g0) / det;
+    o += d0, th += d1;
+    if (!(std::abs(o) < 1.0 && std::abs(th) * s_max < 1.0)) return std::nullopt;
+    // Gauss-Newton from a start within a few hundredths of a pixel: after a step this small the next
+    // one would be well under a thousandth of a pixel.
+    converged = std::abs(d0) < 0.02 && std::abs(d1) * s_max < 0.02;
+  }
+  if (!converged) return std::nullopt;
+  EdgeFit fit;
+  fit.dir = (u + th * nrm).normalized();
+  fit.point = P + s_mean * u + o * nrm;
+  const double var = rr / std::max(1, n - 2 * used - 2), det = n00 * n11 - n01 * n01;
+  fit.offset_var = var * n11 / det;
+  fit.slope_var = var * n00 / det;
+  fit.runs = used;
+  fit.pixels = n;
+  return fit;
 }
 
 }  // namespace selfview::detect::corner_detail

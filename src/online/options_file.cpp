@@ -56,6 +56,9 @@ const std::map<std::string, Field>& fields() {
       {"corner_gamma",
        {[](const YAML::Node& n, OnlineOptions& o) { o.corners.gamma = n.as<double>(); },
         [](YAML::Emitter& e, const OnlineOptions& o) { e << o.corners.gamma; }}},
+      {"corner_pixel_fit",
+       {[](const YAML::Node& n, OnlineOptions& o) { o.corners.pixel_line_fit = n.as<bool>(); },
+        [](YAML::Emitter& e, const OnlineOptions& o) { e << o.corners.pixel_line_fit; }}},
   };
   return f;
 }

@@ -119,6 +119,16 @@ struct CornerOptions {
   /// is free of the centroid's pixel-phase bias, which does not average out
   /// along an edge aligned with the pixel grid (the fingertips' front edges).
   bool step_fit = true;
+  /// With step_fit: each edge's line, once found and checked on its scan
+  /// lines, is fitted again to every pixel of the band along it at once:
+  /// the maximum-likelihood line of docs/crb.md's image model, with each
+  /// pixel run's own level and step height and the edge's blur width from
+  /// its scan lines. The scan lines see about a third of the edge's pixel
+  /// runs; this fit sees them all, and takes the corners' rms from about
+  /// 2.1 to 1.55 times their Cramér-Rao bound on the paper's scenario, for
+  /// about 25 us more per edge (docs/crb.md). The checks and the predicted
+  /// covariance (CornerQuality) stay those of the scan-line fit.
+  bool pixel_line_fit = true;
   /// The camera's encoding gamma: a pixel is 255 (linear / 255)^(1 / gamma)
   /// (scenario.h ImagingModel::gamma); 1 = linear. The step fit models a
   /// blurred step in linear light, so it fits the pixels mapped back through
