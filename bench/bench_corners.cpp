@@ -45,32 +45,32 @@ void BM_ExtractCornersTracking(benchmark::State& state) {
 }
 BENCHMARK(BM_ExtractCornersTracking)->Unit(benchmark::kMicrosecond);
 
-// The same without the side lines (CornerOptions::side_edges): what they cost.
-void BM_ExtractCornersTrackingNoSideLines(benchmark::State& state) {
+/// Six corners tracked from the true pose with options `o`.
+void track_with(benchmark::State& state, const CornerOptions& o) {
   cv::setNumThreads(1);
   const Fixture& f = fx();
-  CornerOptions o;
-  o.side_edges = false;
   for (auto _ : state) {
     auto obs = extract_corners(f.frame.image, f.s.camera, f.models, f.shot.cam_from_gripper, o);
     benchmark::DoNotOptimize(obs.data());
   }
+}
+
+// The same without the side lines (CornerOptions::side_edges): what they cost.
+void BM_ExtractCornersTrackingNoSideLines(benchmark::State& state) {
+  CornerOptions o;
+  o.side_edges = false;
+  track_with(state, o);
 }
 BENCHMARK(BM_ExtractCornersTrackingNoSideLines)->Unit(benchmark::kMicrosecond);
 
-// The same with each edge's line from its scan lines only (CornerOptions::pixel_line_fit false): what
-// the fit to every pixel along the edges costs.
-void BM_ExtractCornersTrackingScanLinesOnly(benchmark::State& state) {
-  cv::setNumThreads(1);
-  const Fixture& f = fx();
+// The same with each edge's line fitted to every pixel along it (CornerOptions::pixel_line_fit): what
+// that fit costs.
+void BM_ExtractCornersTrackingPixelLineFit(benchmark::State& state) {
   CornerOptions o;
-  o.pixel_line_fit = false;
-  for (auto _ : state) {
-    auto obs = extract_corners(f.frame.image, f.s.camera, f.models, f.shot.cam_from_gripper, o);
-    benchmark::DoNotOptimize(obs.data());
-  }
+  o.pixel_line_fit = true;
+  track_with(state, o);
 }
-BENCHMARK(BM_ExtractCornersTrackingScanLinesOnly)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_ExtractCornersTrackingPixelLineFit)->Unit(benchmark::kMicrosecond);
 
 void BM_ExtractCornersAfterJump(benchmark::State& state) {
   cv::setNumThreads(1);

@@ -6,7 +6,7 @@
 # update below 0.9x, recalibrate beyond 1.1x of it, expressed as eq 14's delta and d.
 version: 1
 corner_gamma: 1
-corner_pixel_fit: true
+corner_pixel_fit: false
 estimate_jaw_opening: false
 filter: false
 filter_time_constant_s: 2

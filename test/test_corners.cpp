@@ -538,9 +538,7 @@ TEST(Corners, AcquisitionFindsTheFingertipsWithoutAPositionPrediction) {
       EXPECT_LT((obs[k].px - f.truth.corners[k].px).norm(), i < 2 ? 0.5 : 1.0) << "frame " << i << " " << obs[k].name;
     }
   }
-  // 22 of 24 with the scan lines' edge lines alone, 21 with the lines from every pixel (a PCC frame's
-  // outer corner, beside a disc, then has too few edge points from the pose the others give).
-  EXPECT_GE(found, truth_visible - 3);
+  EXPECT_GE(found, truth_visible - 2);
   // Nothing to acquire in an image without a gripper.
   const cv::Mat flat(576, 768, CV_8U, cv::Scalar(128));
   for (const auto& o : acquire_corners(flat, paper().camera, corner_models(paper(), nominal), nominal)) {
@@ -836,11 +834,12 @@ TEST(Corners, ANoisyCameraKeepsItsCorners) {
 TEST(Corners, EdgeLinesFromEveryPixelAreCloserToTheTruth) {
   for (const std::string name : {"paper", "baxter_c920", "franka_d435"}) {
     const Scenario s = load_scenario(std::string(SELFVIEW_SOURCE_DIR) + "/config/scenarios/" + name + ".yaml");
-    CornerOptions scan_lines;
+    CornerOptions scan_lines, every_pixel;
     scan_lines.pixel_line_fit = false;
+    every_pixel.pixel_line_fit = true;
     double sq_a = 0.0, sq_b = 0.0;
     for (const bool pcc : {false, true}) {
-      const OptionComparison c = compare_options(s, scan_lines, CornerOptions{}, 8, 61, pcc);
+      const OptionComparison c = compare_options(s, scan_lines, every_pixel, 8, 61, pcc);
       std::printf("%-12s %-8s of %d visible: scan lines %d found, rms %.4f px; every pixel %d found, rms %.4f px "
                   "(%.2f)\n",
                   name.c_str(), pcc ? "PCC" : "on-line", c.visible, c.a.n, c.a.rms(), c.b.n, c.b.rms(),

@@ -124,11 +124,12 @@ struct CornerOptions {
   /// the maximum-likelihood line of docs/crb.md's image model, with each
   /// pixel run's own level and step height and the edge's blur width from
   /// its scan lines. The scan lines see about a third of the edge's pixel
-  /// runs; this fit sees them all, and takes the corners' rms from about
-  /// 2.1 to 1.55 times their Cramér-Rao bound on the paper's scenario, for
-  /// about 25 us more per edge (docs/crb.md). The checks and the predicted
+  /// runs; this fit sees them all, and takes the corners' rms to 0.7-0.8 of
+  /// the scan lines' on three scenarios (docs/crb.md), for about 20 us more
+  /// per edge. Off by default: that time puts the node's frame-to-tf p99 over
+  /// 2 ms at 60 Hz on a 2-core machine. The checks and the predicted
   /// covariance (CornerQuality) stay those of the scan-line fit.
-  bool pixel_line_fit = true;
+  bool pixel_line_fit = false;
   /// The camera's encoding gamma: a pixel is 255 (linear / 255)^(1 / gamma)
   /// (scenario.h ImagingModel::gamma); 1 = linear. The step fit models a
   /// blurred step in linear light, so it fits the pixels mapped back through
