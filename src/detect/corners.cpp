@@ -181,7 +181,7 @@ Attempt attempt(const cv::Mat& img, const CameraModel& cam, const Eigen::Vector2
           o.step_fit ? scan_runs(img, cam, centre, d, fine, o, narrow, &scanned, flank_inner, blur.blur_scale)
                : scan_edge(img, cam, centre, d, fine, o, 0.5, narrow, &scanned, flank_inner);
       pts = strongest_per_line(close);
-      fine_width = median_width(close);
+      if (o.pixel_line_fit) fine_width = median_width(close);  // its blur width
     }
     at.q.scanned[k] = scanned;
     const auto line = fit_line(pts, o.min_edge_points);

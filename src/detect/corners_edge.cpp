@@ -1,13 +1,12 @@
 // The corner extractor's edge location: a blurred-step fit to the raw pixel
-// runs across an edge (corners_internal.h).
+// runs across an edge, and the line fitted to every pixel along it
+// (corners_internal.h).
 #include "corners_internal.h"
 
 #include <algorithm>
 #include <array>
 #include <cmath>
 #include <limits>
-
-#include <Eigen/Cholesky>
 
 namespace selfview::detect::corner_detail {
 
@@ -302,10 +301,11 @@ namespace {
 struct Buffers {
   std::vector<float> t, s, g;
   std::vector<int> first;
-  std::vector<std::array<double, 6>> run;  // per run: n00, n01, n11, g0, g1, residual sum of squares
+  std::vector<std::array<double, 6>> run;  // per run: n00, n01, n11, g0, g1 and its residual sum of squares
   std::vector<int> m;
   std::vector<char> keep;
   std::vector<double> sorted;
+  std::vector<std::pair<double, Eigen::Vector2d>> knots;
 };
 }  // namespace
 
@@ -323,7 +323,11 @@ std::optional<EdgeFit> fit_edge_pixels(const cv::Mat& img, const CameraModel& ca
   // The line's distorted image, every kKnot px along it; between knots it is taken as straight (the
   // lens bends it by far less than a thousandth of a pixel over that length).
   constexpr double kKnot = 4.0;
-  std::vector<std::pair<double, Eigen::Vector2d>> knots;
+  // (Thread-local buffers, reached once: in position-independent code every access to a thread_local
+  // costs a call.)
+  thread_local Buffers buffers;
+  auto& knots = buffers.knots;
+  knots.clear();
   for (double s = band.near;; s = std::min(band.far, s + kKnot)) {
     if (const auto q = from_ideal(cam, P + s * u)) knots.emplace_back(s, *q);
     if (s >= band.far) break;
@@ -332,9 +336,6 @@ std::optional<EdgeFit> fit_edge_pixels(const cv::Mat& img, const CameraModel& ca
   const int hf = int(std::ceil(band.half / std::max(columns ? std::abs(d.x()) : std::abs(d.y()), 0.5)));
   // The band's pixels, run by run: their offset across the start line and position along it (ideal
   // px, from P), their grey; first[k] is where run k's pixels begin.
-  // (Thread-local buffers, reached once: in position-independent code every access to a thread_local
-  // costs a call.)
-  thread_local Buffers buffers;
   std::vector<float>&T = buffers.t, &S = buffers.s, &G = buffers.g;
   std::vector<int>& first = buffers.first;
   T.clear(), S.clear(), G.clear(), first.clear();
@@ -404,9 +405,6 @@ std::optional<EdgeFit> fit_edge_pixels(const cv::Mat& img, const CameraModel& ca
   keep.assign(size_t(runs), 1);
   const double inv_w = 1.0 / w0;
   double o = 0.0, th = 0.0;
-  // The normal equations in (offset, angle), the residual sum of squares, its pixels and runs.
-  double n00 = 0, n01 = 0, n11 = 0, rr = 0;
-  int n = 0, used = 0;
   bool converged = false;
   for (int it = 0; it < 4 && !converged; ++it) {
     for (int k = 0; k < runs; ++k) {
@@ -452,14 +450,13 @@ std::optional<EdgeFit> fit_edge_pixels(const cv::Mat& img, const CameraModel& ca
       for (int k = 0; k < runs; ++k)
         if (run_m[size_t(k)] && run[size_t(k)][5] > limit * run_m[size_t(k)]) keep[size_t(k)] = 0;
     }
-    n00 = n01 = n11 = rr = 0.0;
-    double g0 = 0, g1 = 0;
-    n = used = 0;
+    // The normal equations in (offset, angle) over the runs kept.
+    double n00 = 0, n01 = 0, n11 = 0, g0 = 0, g1 = 0;
+    int used = 0;
     for (int k = 0; k < runs; ++k) {
-      const int m = run_m[size_t(k)];
-      if (!m || !keep[size_t(k)]) continue;
+      if (!run_m[size_t(k)] || !keep[size_t(k)]) continue;
       const auto& c = run[size_t(k)];
-      n00 += c[0], n01 += c[1], n11 += c[2], g0 += c[3], g1 += c[4], rr += c[5], n += m, ++used;
+      n00 += c[0], n01 += c[1], n11 += c[2], g0 += c[3], g1 += c[4], ++used;
     }
     const double det = n00 * n11 - n01 * n01;
     if (used < 6 || !(det > 1e-12 * n00 * n11)) return std::nullopt;
@@ -471,15 +468,7 @@ std::optional<EdgeFit> fit_edge_pixels(const cv::Mat& img, const CameraModel& ca
     converged = std::abs(d0) < 0.02 && std::abs(d1) * s_max < 0.02;
   }
   if (!converged) return std::nullopt;
-  EdgeFit fit;
-  fit.dir = (u + th * nrm).normalized();
-  fit.point = P + s_mean * u + o * nrm;
-  const double var = rr / std::max(1, n - 2 * used - 2), det = n00 * n11 - n01 * n01;
-  fit.offset_var = var * n11 / det;
-  fit.slope_var = var * n00 / det;
-  fit.runs = used;
-  fit.pixels = n;
-  return fit;
+  return EdgeFit{P + s_mean * u + o * nrm, (u + th * nrm).normalized()};
 }
 
 }  // namespace selfview::detect::corner_detail

@@ -174,21 +174,18 @@ struct EdgeBand {
 /// An edge's line from all the pixels of its band (fit_edge_pixels).
 struct EdgeFit {
   Eigen::Vector2d point, dir;  // ideal px; point: the used pixels' centroid along the line; dir along d
-  double offset_var = 0.0;     // of the line's offset at `point` along its normal (px^2)
-  double slope_var = 0.0;      // of its angle (rad^2); the two are uncorrelated about `point`
-  int runs = 0, pixels = 0;
 };
-/// The maximum-likelihood line of a straight blurred step, as docs/crb.md's bound assumes it is found:
-/// each band pixel's grey is A_k + H_k Phi(z / w0), z its signed distance from the line (ideal px),
-/// the line's offset and angle shared along the edge, each run's level A_k and step H_k its own (so shading along the edge, a disc beside it, or a step of the other polarity, a dark
-/// disc against the finger, do not move it). The blur width w0 is the edge's (from its scan lines' step
-/// fits): a symmetric step's location does not move with a width that is somewhat off. Gauss-Newton
+/// The maximum-likelihood line of a straight blurred step, as docs/crb.md's bound assumes it is found.
+/// Each band pixel's grey is A_k + H_k Phi(z / w0), z its signed distance from the line (ideal px):
+/// the line's offset and angle are shared along the edge, each run's level A_k and step H_k are its
+/// own (so shading along the edge, a disc beside it, or a step of the other polarity, a dark disc
+/// against the finger, do not move it). The blur width w0 is the edge's, from its scan lines' step
+/// fits: a symmetric step's location does not move with a width that is somewhat off. Gauss-Newton
 /// from `start`, the (A_k, H_k) solved at every step (variable projection); the runs whose residual
 /// at the start is over six times the median run's (a disc rim or a mark in the band) are left out
-/// after the first step. The variances come from the residual and the
-/// normal equations. Where gamma is not 1 the pixels are first mapped back to linear light (as the
-/// step fit does). nullopt with fewer than 6 runs, or if the fit leaves the start line by 1 px or
-/// does not converge.
+/// after the first step. Where gamma is not 1 the pixels are first mapped back to linear light (as
+/// the step fit does). nullopt with fewer than 6 runs, or if the fit leaves the start line by 1 px
+/// or does not converge.
 std::optional<EdgeFit> fit_edge_pixels(const cv::Mat& img, const CameraModel& cam, const Line& start,
                                        const EdgeBand& band, double w0, double gamma);
 

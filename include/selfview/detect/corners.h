@@ -124,10 +124,11 @@ struct CornerOptions {
   /// the maximum-likelihood line of docs/crb.md's image model, with each
   /// pixel run's own level and step height and the edge's blur width from
   /// its scan lines. The scan lines see about a third of the edge's pixel
-  /// runs; this fit sees them all, and takes the corners' rms to 0.7-0.8 of
-  /// the scan lines' on three scenarios (docs/crb.md), for about 20 us more
-  /// per edge. Off by default: that time puts the node's frame-to-tf p99 over
-  /// 2 ms at 60 Hz on a 2-core machine. The checks and the predicted
+  /// runs; this fit sees them all. On seeded frames of three scenarios the
+  /// corners' rms is 0.7-0.8 of the scan lines', but for one camera's
+  /// on-line back corners (docs/crb.md), for about 20 us more per edge. Off
+  /// by default: with it on, the node's frame-to-tf p99 at 60 Hz measured
+  /// 2.46 ms on a 2-core machine (scripts/bench-node), over its 2 ms target. The checks and the predicted
   /// covariance (CornerQuality) stay those of the scan-line fit.
   bool pixel_line_fit = false;
   /// The camera's encoding gamma: a pixel is 255 (linear / 255)^(1 / gamma)
