@@ -681,7 +681,6 @@ const Shortfall kShortfalls[] = {
     {"paper", "read_noise_8", 0.975, 0.05},
     {"webcam", "nominal", 0.98, 0.05},  // discs whose rim nearly touches the image border
     {"webcam", "shadow_3to1", 0.97, 0.09},
-    {"webcam", "marks_digits_lines", 0.91, 0.05},  // marks a pixel or two off the rims of small discs
     {"webcam", "read_noise_8", 0.975, 0.05},
 };
 
@@ -731,6 +730,25 @@ TEST(SmallDiscs, AGammaCurveWithAutoExposureLosesNone) {
     EXPECT_EQ(r.invented, 0) << row.name;
     EXPECT_EQ(r.wrong_index, 0) << row.name;
     EXPECT_LE(r.err.rms(), 0.05) << row.name;
+  }
+}
+
+// Printed marks a pixel or two off the rims of small discs (Baxter: 4 mm
+// discs on a 640 x 480 webcam; Franka: 1280 x 720, farther): their blur
+// reaches the rim, so those discs are measured on the clean arcs of their
+// rims. Every disc is found, and as accurately as the targets ask.
+TEST(SmallDiscs, MarksBesideTheRimsLoseNone) {
+  for (const char* file : {"baxter_c920.yaml", "franka_d435.yaml"}) {
+    const Scenario s = load_scenario(std::string(SELFVIEW_SOURCE_DIR) + "/config/scenarios/" + file);
+    for (const HarshRow& row : kHarshRows) {
+      if (std::string(row.name) != "marks_digits" && std::string(row.name) != "marks_digits_lines") continue;
+      const Recall r = run_row(s, row, 8, 6200);
+      const std::string what = std::string(file) + " " + row.name;
+      EXPECT_GE(r.recall(), 0.99) << what;
+      EXPECT_EQ(r.invented, 0) << what;
+      EXPECT_EQ(r.wrong_index, 0) << what;
+      EXPECT_LE(r.err.rms(), 0.05) << what;
+    }
   }
 }
 

@@ -17,8 +17,12 @@
 //     background, without the marks in it) and a robust disc level; ink
 //     beside the disc (printed marks) and the image border are masked
 //     point-symmetrically, so such a disc is measured on its clean part; a
-//     disc next to anything else is left out, and so is a plain disc whose
-//     coverage is not a blurred ellipse (its moments' area against its sum);
+//     disc that a mark touches (its blur reaches the rim) is measured on the
+//     clean arcs of its rim instead, a blurred step fitted along rays and an
+//     ellipse through them, of the shape the plate's homography gives it
+//     there when the arcs leave a wide gap; a disc next to anything else is
+//     left out, and so is a plain disc whose coverage is not a blurred
+//     ellipse (its moments' area against its sum);
 //  4. perspective bias: a centroid is the centre of the imaged disc (an
 //     ellipse, further bent by the lens), not the projected disc centre; the
 //     offset predicted from the fitted homography is subtracted.
@@ -609,6 +613,9 @@ struct Centroid {
   Eigen::Vector2d px = Eigen::Vector2d::Zero();
   double area = 0.0;    ///< sum of the coverage, pixels (scaled up for what was left out)
   bool masked = false;  ///< measured on its clean part only (something beside it)
+  /// Measured on an arc of its rim (marks hide the rest): the rim points,
+  /// for a second fit with the shape the plate's homography gives the disc.
+  std::vector<Eigen::Vector2d> partial_rim;
 };
 
 /// The window of a coverage centroid: how far it reaches beyond the blob's
@@ -642,6 +649,128 @@ double ellipse_perimeter(double a, double b) {
   return M_PI * (3.0 * (a + b) - std::sqrt((3.0 * a + b) * (a + 3.0 * b)));
 }
 
+/// Points of a dark disc's rim, where marks leave it clean: along rays from
+/// the blob's centre c0 through its moment ellipse (R, semi), the rim is
+/// where a blurred step fits the coverage (B - I) / (B - D) across it (the
+/// board level B from `B_at`, the disc's D, the blur `blur_px`): started
+/// where the coverage integrated across the rim puts a sharp step, then by
+/// least squares, each sample weighted by how much the step's place moves
+/// it (the ray's maximum-likelihood estimate, unbiased for any blur
+/// symmetric about the rim). A ray is skipped where it leaves the image or
+/// passes within reach of a foreign pixel (nonzero in `foreign`, a CV_8U
+/// patch whose top-left pixel is `origin`). `max_gap_rad`: the widest angle
+/// about c0 with no rim point.
+/// The grey at (x, y), bilinear; (x, y) at least a pixel inside the image's right and bottom edges.
+double bilinear(const cv::Mat& gray, double x, double y) {
+  const int u = int(std::floor(x)), v = int(std::floor(y));
+  const double a = x - u, b = y - v;
+  const std::uint8_t* r0 = gray.ptr<std::uint8_t>(v) + u;
+  const std::uint8_t* r1 = gray.ptr<std::uint8_t>(v + 1) + u;
+  return (1 - b) * ((1 - a) * r0[0] + a * r0[1]) + b * ((1 - a) * r1[0] + a * r1[1]);
+}
+
+struct RimPoints {
+  std::vector<Eigen::Vector2d> points;
+  double max_gap_rad = 2.0 * M_PI;
+};
+constexpr int kRimRays = 96;
+
+template <typename BoardLevel>
+RimPoints rim_points(const cv::Mat& gray, const Eigen::Vector2d& c0, const Eigen::Matrix2d& R,
+                     const Eigen::Vector2d& semi, const BoardLevel& B_at, double D, double blur_px,
+                     const cv::Mat& foreign, const cv::Point& origin) {
+  constexpr double kStep = 0.5;  // along the ray, pixels
+  const double sg = std::max(0.5, blur_px);
+  const double reach = std::min(std::max(3.0, 3.0 * sg + 1.5), 0.6 * semi.minCoeff());
+  const int n = int(std::floor(2.0 * reach / kStep)) + 1;
+  std::vector<double> cover(size_t(n), 0.0);
+  RimPoints out;
+  std::vector<double> angles;
+  for (int k = 0; k < kRimRays; ++k) {
+    const double th = 2.0 * M_PI * k / kRimRays;
+    const Eigen::Vector2d p = R * Eigen::Vector2d(semi(0) * std::cos(th), semi(1) * std::sin(th));
+    const double r = p.norm();
+    const Eigen::Vector2d u = p / r;
+    bool clean = true;
+    double area = 0.0;
+    for (int i = 0; i < n && clean; ++i) {
+      const Eigen::Vector2d q = c0 + (r - reach + i * kStep) * u;
+      const int x = int(std::floor(q.x())), y = int(std::floor(q.y()));
+      if (x < 0 || y < 0 || x + 1 >= gray.cols || y + 1 >= gray.rows) {
+        clean = false;
+        break;
+      }
+      const int a = x - origin.x, b = y - origin.y;
+      if (a < 0 || b < 0 || a + 1 >= foreign.cols || b + 1 >= foreign.rows || foreign.at<std::uint8_t>(b, a) ||
+          foreign.at<std::uint8_t>(b, a + 1) || foreign.at<std::uint8_t>(b + 1, a) ||
+          foreign.at<std::uint8_t>(b + 1, a + 1)) {
+        clean = false;
+        break;
+      }
+      const double B = B_at(q.x() - c0.x(), q.y() - c0.y());
+      cover[size_t(i)] = (B - bilinear(gray, q.x(), q.y())) / (B - D);
+      area += cover[size_t(i)] * kStep;
+    }
+    if (!clean) continue;
+    // Each sample stands for [t - step/2, t + step/2]; t from r - reach.
+    double t0 = -0.5 * kStep + area;  // from r - reach
+    for (int it = 0; it < 4; ++it) {
+      double num = 0.0, den = 0.0;
+      for (int i = 0; i < n; ++i) {
+        const double z = (t0 - i * kStep) / sg;
+        const double m = 0.5 * std::erfc(-z * M_SQRT1_2), dm = std::exp(-0.5 * z * z) / (sg * std::sqrt(2.0 * M_PI));
+        num += dm * (cover[size_t(i)] - m), den += dm * dm;
+      }
+      const double step = std::clamp(num / den, -1.0, 1.0);
+      t0 += step;
+      if (std::abs(step) < 1e-4) break;
+    }
+    out.points.push_back(c0 + (r - reach + t0) * u);
+    angles.push_back(std::atan2(u.y(), u.x()));
+  }
+  if (!angles.empty()) {
+    std::sort(angles.begin(), angles.end());
+    out.max_gap_rad = angles.front() + 2.0 * M_PI - angles.back();
+    for (size_t i = 1; i < angles.size(); ++i) out.max_gap_rad = std::max(out.max_gap_rad, angles[i] - angles[i - 1]);
+  }
+  return out;
+}
+
+/// The centre of the ellipse fitted to rim points (cv::fitEllipseDirect), and its area.
+std::optional<std::pair<Eigen::Vector2d, double>> rim_ellipse(const std::vector<Eigen::Vector2d>& points) {
+  if (points.size() < 6) return std::nullopt;
+  std::vector<cv::Point2f> pts;
+  pts.reserve(points.size());
+  for (const Eigen::Vector2d& p : points) pts.emplace_back(float(p.x()), float(p.y()));
+  const cv::RotatedRect el = cv::fitEllipseDirect(pts);
+  const Eigen::Vector2d c(el.center.x, el.center.y);
+  if (!c.allFinite() || !(el.size.width > 0.0f) || !(el.size.height > 0.0f)) return std::nullopt;
+  return std::make_pair(c, M_PI * 0.25 * double(el.size.width) * double(el.size.height));
+}
+
+/// The centre of rim points on an ellipse of known shape: `shape` maps the
+/// unit circle onto the ellipse about its centre (up to scale), so in
+/// q = shape^-1 (p - near) the rim is a circle, fitted by least squares
+/// (x^2 + y^2 + D x + E y + F = 0). Three unknowns, where a free ellipse has
+/// five: an arc of the rim pins the centre.
+std::optional<Eigen::Vector2d> shaped_rim_centre(const std::vector<Eigen::Vector2d>& points,
+                                                 const Eigen::Matrix2d& shape, const Eigen::Vector2d& near) {
+  const Eigen::FullPivLU<Eigen::Matrix2d> lu(shape);
+  if (points.size() < 6 || !lu.isInvertible()) return std::nullopt;
+  const Eigen::Matrix2d inv = lu.inverse();
+  Eigen::Matrix3d N = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d rhs = Eigen::Vector3d::Zero();
+  for (const Eigen::Vector2d& p : points) {
+    const Eigen::Vector2d q = inv * (p - near);
+    const Eigen::Vector3d a(q.x(), q.y(), 1.0);
+    N += a * a.transpose();
+    rhs -= q.squaredNorm() * a;
+  }
+  const Eigen::Vector3d sol = N.ldlt().solve(rhs);
+  if (!sol.allFinite()) return std::nullopt;
+  return Eigen::Vector2d(near + shape * Eigen::Vector2d(-0.5 * sol(0), -0.5 * sol(1)));
+}
+
 /// Coverage-weighted centroid of a dark disc: coverage (B - I) / (B - D),
 /// clipped to [0, 1], over an elliptical window `w.margin` larger than the
 /// blob, re-centred until the centroid settles. The board level B is fitted
@@ -655,11 +784,16 @@ double ellipse_perimeter(double a, double b) {
 /// the window, are grown by 2 px and left out together with their mirror
 /// images through the current centre. An ellipse is point-symmetric about
 /// its centre, so the centroid of what is left is still the disc's: the disc
-/// is measured on its clean, symmetric part.
+/// is measured on its clean, symmetric part. Where a mark touches the rim
+/// (its blur reaches the rim's own pixels, which that test cannot see), or
+/// the masks leave too little of the disc, the disc is measured on its rim
+/// instead (rim_points): an ellipse through the rim's clean arcs, refitted
+/// later with the shape the plate's homography gives it when the arcs leave
+/// a wide gap (Centroid::partial_rim).
 ///
 /// nullopt, with the reason in `why`, when the window leaves the image, the
-/// ring is mostly not plain board, too little of the disc is clean, or the
-/// contrast or the coverage's area is implausible.
+/// ring is mostly not plain board, too little of the disc or of its rim is
+/// clean, or the contrast or the coverage's area is implausible.
 std::optional<Centroid> coverage_centroid(const cv::Mat& gray, const Blob& blob, const Window& w,
                                           double room, std::string* why) {
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(blob.cov);
@@ -800,26 +934,78 @@ std::optional<Centroid> coverage_centroid(const cv::Mat& gray, const Blob& blob,
     std::nth_element(count.begin(), count.begin() + 8, count.end());
     return 16.0 * count[8] / ellipse_perimeter(semi(0), semi(1));
   };
+  // The disc from the clean arcs of its rim (`ink`: the foreign pixels, grown for their blur). At
+  // least a third of the rays, with no gap wider than 200 degrees: an ellipse of known shape through
+  // the rest still pins the centre (the fit with the homography's shape, in detect_circles).
+  auto from_rim = [&](const cv::Mat& ink) -> std::optional<Centroid> {
+    const RimPoints rim = rim_points(gray, c0, R, semi, B_at, D, rim_band_px() / 2.563, ink, origin);
+    if (int(rim.points.size()) < kRimRays / 3 || rim.max_gap_rad > 200.0 * M_PI / 180.0) {
+      *why = "marks hide too much of its rim";
+      return std::nullopt;
+    }
+    const auto el = rim_ellipse(rim.points);
+    if (!el || !((el->first - c0).norm() < 0.5 * semi.minCoeff()) || !(el->second > 0.5 * M_PI * semi.prod()) ||
+        !(el->second < 2.0 * M_PI * semi.prod())) {
+      *why = "its clean rim fits no ellipse near the blob";
+      return std::nullopt;
+    }
+    Centroid out;
+    out.px = el->first;
+    out.area = el->second;
+    out.masked = true;
+    if (rim.max_gap_rad > 90.0 * M_PI / 180.0) out.partial_rim = rim.points;
+    return out;
+  };
 
   // The foreign pixels (with room for their blur) on a patch around c0, as
   // a smooth weight F in [0, 1]; pixels outside the image are foreign too.
   const int ri = int(std::ceil(inner.maxCoeff()));
   const bool cut = c0.x() - ri - 2 < 0 || c0.y() - ri - 2 < 0 || c0.x() + ri + 2 > gray.cols - 1 ||
                    c0.y() + ri + 2 > gray.rows - 1;
-  cv::Mat foreign;
-  if (!clean || cut) {
-    // Only ink is masked: what is off the board in the ring must be, on the
-    // whole, half as dark as the disc, and somewhere nearly as dark as it (a
-    // printed stroke's core); the edge of a finger, of the plate or of a
-    // shadow is not.
-    double darkness = 0.0, darkest = 0.0;
-    for (size_t i = 0; i < ring.size(); ++i)
-      if (off[i]) {
-        const double d = (B_at(ring[i].x(), ring[i].y()) - ring[i].z()) / contrast;
-        darkness += d;
-        darkest = std::max(darkest, d);
+  // A clean ring can still hide a mark nearer the rim, inside the window,
+  // and the coverage would count its ink. Along a ray out of the disc the
+  // coverage falls through the rim and stays down on the board; ink beside
+  // the disc raises it again. So a disc whose window has rays where it rises
+  // by a quarter of the contrast (and 4 sigmas of the ring's noise) after
+  // falling is measured as one with a mark beside it, below. (Tested along
+  // rays, not against the blob's ellipse: a gamma curve shrinks the blob.)
+  bool window_marked = false;
+  if (clean && !cut) {
+    double noise2 = 0.0;
+    for (const Eigen::Vector3d& p : ring) noise2 += std::pow(p.z() - B_at(p.x(), p.y()), 2);
+    const double rise = std::max(0.25, 4.0 * std::sqrt(noise2 / double(ring.size())) / contrast);
+    const Eigen::Matrix2d to_px = R * semi.asDiagonal();
+    int marked_rays = 0;
+    for (int k = 0; k < 32 && marked_rays < 2; ++k) {
+      const double th = 2.0 * M_PI * k / 32.0;
+      const Eigen::Vector2d p = to_px * Eigen::Vector2d(std::cos(th), std::sin(th));
+      const double r = p.norm(), r_end = r + w.margin;
+      const Eigen::Vector2d u = p / r;
+      double lowest = 0.5;  // from where the coverage has fallen through half, outside the disc's own noise
+      for (double t = 0.75 * r; t <= r_end; t += 1.0) {
+        const Eigen::Vector2d q = c0 + t * u;
+        if (!(q.x() >= 0.0 && q.y() >= 0.0 && q.x() < gray.cols - 1 && q.y() < gray.rows - 1)) break;
+        const double c = (B_at(q.x() - c0.x(), q.y() - c0.y()) - bilinear(gray, q.x(), q.y())) / contrast;
+        lowest = std::min(lowest, c);
+        if (lowest < 0.5 && c - lowest > rise) {
+          ++marked_rays;
+          break;
+        }
       }
-    if (off_board > 0 && (darkness < 0.5 * double(off_board) || darkest < 0.7)) {
+    }
+    window_marked = marked_rays >= 2;
+  }
+  cv::Mat foreign, ink;
+  if (!clean || cut || window_marked) {
+    // Only ink is masked: what is off the board in the ring must somewhere be
+    // half as dark as the disc (a printed stroke's core); a finger or a
+    // surface of about the board's brightness is not. (A stroke narrower
+    // than the blur reads lighter than its ink: a 1.5 px stroke under a PSF
+    // of 0.9 px peaks at about 0.6 of the disc's contrast.)
+    double darkest = 0.0;
+    for (size_t i = 0; i < ring.size(); ++i)
+      if (off[i]) darkest = std::max(darkest, (B_at(ring[i].x(), ring[i].y()) - ring[i].z()) / contrast);
+    if (off_board > 0 && darkest < 0.5) {
       *why = "something beside it is not plain board";
       return std::nullopt;
     }
@@ -827,6 +1013,7 @@ std::optional<Centroid> coverage_centroid(const cv::Mat& gray, const Blob& blob,
     const EllipseForm in_rim(R, semi.array() + std::max(1.5, 0.6 * band_px)),
         in_touch(R, semi.array() + std::max(2.0, 0.8 * band_px));
     cv::Mat mask = cv::Mat::zeros(side, side, CV_8U);
+    bool touches = false;
     for (size_t i = 0; i < ring.size(); ++i)
       if (off[i]) {
         if (ring[i].z() > B_at(ring[i].x(), ring[i].y())) {
@@ -846,16 +1033,15 @@ std::optional<Centroid> coverage_centroid(const cv::Mat& gray, const Blob& blob,
         const double du = u - c0.x(), dv = v - c0.y();
         if (in_rim(du, dv) <= 1.0 || in_window(du, dv) > 1.0) continue;
         if (std::abs(gray.at<std::uint8_t>(v, u) - B_at(du, dv)) > 0.25 * contrast) {
-          if (in_touch(du, dv) <= 1.0) {
-            *why = "something dark touches it";
-            return std::nullopt;
-          }
+          touches |= in_touch(du, dv) <= 1.0;
           mask.at<std::uint8_t>(b, a) = 255;
         }
       }
     }
     cv::dilate(mask, mask, cv::getStructuringElement(cv::MORPH_ELLIPSE, {5, 5}), cv::Point(-1, -1), 1,
                cv::BORDER_CONSTANT, cv::Scalar(255));
+    ink = mask;
+    if (touches) return from_rim(ink);
     mask.convertTo(foreign, CV_32F, 1.0 / 255.0);
     cv::GaussianBlur(foreign, foreign, cv::Size(5, 5), 1.0, 1.0, cv::BORDER_REPLICATE);
     // Away from the foreign pixels the ring must be plain board: a faint
@@ -933,6 +1119,7 @@ std::optional<Centroid> coverage_centroid(const cv::Mat& gray, const Blob& blob,
     }
     kept_fraction = foreign.empty() ? 1.0 : disc_px > 0.0 ? disc_kept / disc_px : 0.0;
     if (wsum <= 0.0 || kept_fraction < 0.5) {
+      if (!ink.empty()) return from_rim(ink);
       *why = "too little of it is clear of marks or fingers";
       return std::nullopt;
     }
@@ -1051,6 +1238,47 @@ PlateDetection rejected(const std::string& why) {
   return d;
 }
 
+struct Disc {
+  Index index;
+  Centroid c;
+};
+
+/// A disc measured on an arc of its rim (Centroid::partial_rim) gets its
+/// centre again from an ellipse of the shape the plate's homography gives a
+/// disc there: the image of a small circle about plate point X is, to first
+/// order, the circle mapped by the homography's derivative at X (in pixels,
+/// through the lens). The homography is fitted to the discs measured whole
+/// (to all, if fewer than 8 are).
+void refit_partial_rims(std::vector<Disc>* discs, const PlatePattern& pattern, const FitSpace& space,
+                        double lattice_tol_px) {
+  if (std::all_of(discs->begin(), discs->end(), [](const Disc& d) { return d.c.partial_rim.empty(); })) return;
+  std::vector<Eigen::Vector2d> plate, image;
+  for (int whole = 1; whole >= 0 && plate.size() < 8; --whole) {
+    plate.clear(), image.clear();
+    for (const Disc& d : *discs)
+      if (!whole || d.c.partial_rim.empty()) {
+        plate.push_back(plate_point(d.index, pattern.pitch_m));
+        image.push_back(space.from_pixel(d.c.px));
+      }
+  }
+  if (plate.size() < 4) return;
+  const auto H = fit_homography(plate, image, lattice_tol_px / space.pixels_per_unit());
+  if (!H) return;
+  const double h = 0.25 * pattern.pitch_m;
+  for (Disc& d : *discs) {
+    if (d.c.partial_rim.empty()) continue;
+    const Eigen::Vector2d X = plate_point(d.index, pattern.pitch_m);
+    const auto xp = space.to_pixel(apply(*H, X + Eigen::Vector2d(h, 0.0)));
+    const auto xm = space.to_pixel(apply(*H, X - Eigen::Vector2d(h, 0.0)));
+    const auto yp = space.to_pixel(apply(*H, X + Eigen::Vector2d(0.0, h)));
+    const auto ym = space.to_pixel(apply(*H, X - Eigen::Vector2d(0.0, h)));
+    if (!xp || !xm || !yp || !ym) continue;
+    Eigen::Matrix2d shape;
+    shape << *xp - *xm, *yp - *ym;
+    if (const auto c = shaped_rim_centre(d.c.partial_rim, shape / (2.0 * h), d.c.px)) d.c.px = *c;
+  }
+}
+
 PlateDetection detect_circles(const cv::Mat& gray, const PlatePattern& pattern,
                               const PlateDetectOptions& options, const CameraModel* camera) {
   const FitSpace space(camera);
@@ -1065,10 +1293,6 @@ PlateDetection detect_circles(const cv::Mat& gray, const PlatePattern& pattern,
     return rejected(found + ", but only " + std::to_string(lattice.size()) + " form a lattice" + need);
 
   // Sub-pixel centres, each ring kept clear of the other blobs.
-  struct Disc {
-    Index index;
-    Centroid c;
-  };
   std::vector<Disc> discs;
   std::map<Index, std::string> why_out;  // lattice places left out, and why
   for (const auto& [index, k] : lattice) {
@@ -1083,13 +1307,14 @@ PlateDetection detect_circles(const cv::Mat& gray, const PlatePattern& pattern,
   }
   if (int(discs.size()) < options.min_points)
     return rejected("only " + std::to_string(discs.size()) + " discs have sub-pixel centres" + need);
+  const double lattice_tol_px = lattice_tolerance_px(lattice_step_px(lattice, blobs));
+  refit_partial_rims(&discs, pattern, space, lattice_tol_px);
   std::vector<Eigen::Vector2d> plate, px, image;
   for (const Disc& d : discs) {
     plate.push_back(plate_point(d.index, pattern.pitch_m));
     px.push_back(d.c.px);
     image.push_back(space.from_pixel(d.c.px));
   }
-  const double lattice_tol_px = lattice_tolerance_px(lattice_step_px(lattice, blobs));
 
   if (options.correct_perspective_bias) {
     // The homography of the uncorrected centres predicts the offsets well
