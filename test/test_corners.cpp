@@ -14,11 +14,13 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <random>
 
 #include <nlohmann/json.hpp>
 
 #include "selfview/detect/corners.h"
 #include "selfview/sim/imaging.h"
+#include "selfview/sim/renderer.h"
 #include "selfview/sim/self_viewing.h"
 #include "paper_scenario.h"
 
@@ -851,5 +853,64 @@ TEST(Corners, EdgeLinesFromEveryPixelAreCloserToTheTruth) {
       sq_a += c.a.sq, sq_b += c.b.sq;
     }
     EXPECT_LT(std::sqrt(sq_b), 0.9 * std::sqrt(sq_a)) << name;
+  }
+}
+
+// The edges' lines where the finger stands against a plain background, and
+// against the table's texture as the scenarios render it (noise-free, so
+// only the background differs). The texture's grey varies by a grey level or
+// two within the blur of an edge, and a least-squares step reads a slope
+// across the edge as a shift: a few hundredths of a pixel, and always the
+// same, since the table moves with the gripper in the on-line frames. The
+// estimator itself, on a plain background, is unbiased.
+TEST(Corners, EdgeLinesAreUnbiasedOnAPlainBackground) {
+  for (const std::string name : {"paper", "baxter_c920", "franka_d435"}) {
+    Scenario s = load_scenario(std::string(SELFVIEW_SOURCE_DIR) + "/config/scenarios/" + name + ".yaml");
+    s.imaging.read_noise_grey = 0.0, s.imaging.shot_noise = false;
+    const SelfViewSimulator sim(s);
+    Imaging exposure = s.imaging;
+    exposure.psf_sigma_px = 0.0;  // applied by the renderer
+    RenderOptions ro;
+    ro.psf_sigma_px = s.imaging.psf_sigma_px;
+    const Renderer renderer(s.camera, ro);
+    std::mt19937_64 rng(67);
+    double worst_mean[2] = {0.0, 0.0};
+    for (const bool plain : {false, true}) {
+      std::map<std::string, std::pair<double, int>> offset;  // per corner and edge: sum, count
+      for (int frame = 0; frame < 3; ++frame) {
+        const Shot shot = sim.online_shot(rng(), sim.draw_disturbance(0, rng));
+        Scene scene = sim.scene(shot);
+        if (plain)
+          for (Plane& p : scene.planes) p.material.kind = PlaneMaterial::Kind::kUniform, p.material.texture = nullptr;
+        std::vector<float> radiance;
+        renderer.render(scene, &radiance);
+        const cv::Mat image = expose(s.camera, radiance, exposure, shot.seed);
+        const auto models = corner_models(s, shot.cam_from_gripper);
+        const auto obs = extract_corners(image, s.camera, models, shot.cam_from_gripper, {});
+        for (size_t k = 0; k < obs.size(); ++k) {
+          if (!obs[k].visible) continue;
+          const CornerModel& m = models[k];
+          for (int q = 0; q < 2; ++q) {
+            // The true edge in ideal pixels, at the middle of its length in view (at most 40 px out).
+            auto ideal = [&](const Eigen::Vector3d& P) {
+              const Eigen::Vector3d c = shot.cam_from_gripper * P;
+              return Eigen::Vector2d(s.camera.cx + s.camera.fx * c.x() / c.z(), s.camera.cy + s.camera.fy * c.y() / c.z());
+            };
+            const Eigen::Vector2d a = ideal(m.in_gripper), b = ideal(m.in_gripper + 1e-3 * m.edge_dir[q]);
+            const Eigen::Vector2d d = (b - a).normalized(), n(-d.y(), d.x());
+            const Eigen::Vector2d x = a + 20.0 * d;
+            const Eigen::Vector2d fd = obs[k].quality.edge_dir[q], fn(-fd.y(), fd.x());
+            const double off = fn.dot(obs[k].quality.edge_point[q] - x) / fn.dot(n);  // fitted line - truth, along n
+            auto& acc = offset[m.name + " " + std::to_string(q)];
+            acc.first += off, acc.second += 1;
+          }
+        }
+      }
+      for (const auto& [edge, acc] : offset) worst_mean[plain] = std::max(worst_mean[plain], std::abs(acc.first / acc.second));
+      EXPECT_GE(offset.size(), 8u) << name;
+    }
+    std::printf("%-12s largest mean offset of an edge's line from the truth: textured table %.4f px, plain %.4f px\n",
+                name.c_str(), worst_mean[0], worst_mean[1]);
+    EXPECT_LT(worst_mean[1], 0.01) << name;
   }
 }
