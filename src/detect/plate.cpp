@@ -672,6 +672,8 @@ double bilinear(const cv::Mat& gray, double x, double y) {
 struct RimPoints {
   std::vector<Eigen::Vector2d> points;
   double max_gap_rad = 2.0 * M_PI;
+  /// A ray left the image: the border cuts the disc, so its rim is not whole.
+  bool cut = false;
 };
 constexpr int kRimRays = 96;
 
@@ -698,6 +700,7 @@ RimPoints rim_points(const cv::Mat& gray, const Eigen::Vector2d& c0, const Eigen
       const int x = int(std::floor(q.x())), y = int(std::floor(q.y()));
       if (x < 0 || y < 0 || x + 1 >= gray.cols || y + 1 >= gray.rows) {
         clean = false;
+        out.cut = true;
         break;
       }
       const int a = x - origin.x, b = y - origin.y;
@@ -939,6 +942,10 @@ std::optional<Centroid> coverage_centroid(const cv::Mat& gray, const Blob& blob,
   // the rest still pins the centre (the fit with the homography's shape, in detect_circles).
   auto from_rim = [&](const cv::Mat& ink) -> std::optional<Centroid> {
     const RimPoints rim = rim_points(gray, c0, R, semi, B_at, D, rim_band_px() / 2.563, ink, origin);
+    if (rim.cut) {
+      *why = "the image border cuts it";
+      return std::nullopt;
+    }
     if (int(rim.points.size()) < kRimRays / 3 || rim.max_gap_rad > 200.0 * M_PI / 180.0) {
       *why = "marks hide too much of its rim";
       return std::nullopt;
@@ -1005,6 +1012,33 @@ std::optional<Centroid> coverage_centroid(const cv::Mat& gray, const Blob& blob,
     double darkest = 0.0;
     for (size_t i = 0; i < ring.size(); ++i)
       if (off[i]) darkest = std::max(darkest, (B_at(ring[i].x(), ring[i].y()) - ring[i].z()) / contrast);
+    // Something lying across the disc (a finger) joins it: along a ray out
+    // of the disc towards it the coverage never falls to half, where beside
+    // a mark, even one that touches the rim, the board shows between them.
+    // Such a disc's rim is not whole: it is left out.
+    {
+      const Eigen::Matrix2d to_px = R * semi.asDiagonal();
+      for (int k = 0; k < 32; ++k) {
+        const double th = 2.0 * M_PI * k / 32.0;
+        const Eigen::Vector2d p = to_px * Eigen::Vector2d(std::cos(th), std::sin(th));
+        const double r = p.norm();
+        double lowest = 1.0;
+        bool inside = true;
+        for (double t = 0.5 * r; t <= r + w.margin && lowest >= 0.5; t += 0.5) {
+          const Eigen::Vector2d q = c0 + t * (p / r);
+          if (!(q.x() >= 0.0 && q.y() >= 0.0 && q.x() < gray.cols - 1 && q.y() < gray.rows - 1)) {
+            inside = false;
+            break;
+          }
+          const double B = B_at(q.x() - c0.x(), q.y() - c0.y());
+          lowest = std::min(lowest, (B - bilinear(gray, q.x(), q.y())) / (B - D));
+        }
+        if (inside && lowest >= 0.5) {
+          *why = "something lies across it";
+          return std::nullopt;
+        }
+      }
+    }
     if (off_board > 0 && darkest < 0.5) {
       *why = "something beside it is not plain board";
       return std::nullopt;
