@@ -649,6 +649,15 @@ double ellipse_perimeter(double a, double b) {
   return M_PI * (3.0 * (a + b) - std::sqrt((3.0 * a + b) * (a + 3.0 * b)));
 }
 
+/// The grey at (x, y), bilinear; (x, y) at least a pixel inside the image's right and bottom edges.
+double bilinear(const cv::Mat& gray, double x, double y) {
+  const int u = int(std::floor(x)), v = int(std::floor(y));
+  const double a = x - u, b = y - v;
+  const std::uint8_t* r0 = gray.ptr<std::uint8_t>(v) + u;
+  const std::uint8_t* r1 = gray.ptr<std::uint8_t>(v + 1) + u;
+  return (1 - b) * ((1 - a) * r0[0] + a * r0[1]) + b * ((1 - a) * r1[0] + a * r1[1]);
+}
+
 /// Points of a dark disc's rim, where marks leave it clean: along rays from
 /// the blob's centre c0 through its moment ellipse (R, semi), the rim is
 /// where a blurred step fits the coverage (B - I) / (B - D) across it (the
@@ -660,15 +669,6 @@ double ellipse_perimeter(double a, double b) {
 /// passes within reach of a foreign pixel (nonzero in `foreign`, a CV_8U
 /// patch whose top-left pixel is `origin`). `max_gap_rad`: the widest angle
 /// about c0 with no rim point.
-/// The grey at (x, y), bilinear; (x, y) at least a pixel inside the image's right and bottom edges.
-double bilinear(const cv::Mat& gray, double x, double y) {
-  const int u = int(std::floor(x)), v = int(std::floor(y));
-  const double a = x - u, b = y - v;
-  const std::uint8_t* r0 = gray.ptr<std::uint8_t>(v) + u;
-  const std::uint8_t* r1 = gray.ptr<std::uint8_t>(v + 1) + u;
-  return (1 - b) * ((1 - a) * r0[0] + a * r0[1]) + b * ((1 - a) * r1[0] + a * r1[1]);
-}
-
 struct RimPoints {
   std::vector<Eigen::Vector2d> points;
   double max_gap_rad = 2.0 * M_PI;
