@@ -423,6 +423,53 @@ TEST(Corners, PredictedUncertaintyFollowsTheEvidence) {
   EXPECT_LT(z2_clean, 4.0);  // ~2 measured: the errors are ~1.4x the predicted std
 }
 
+// Under read noise 8 about a third of the corners a Baxter camera sees have a predicted std over
+// 0.15 px. Their covariance is as honest as the quieter corners': on three scenarios' seeded frames,
+// their mean squared Mahalanobis error is no larger. So the extractor reports them (max_std_px
+// 0.5), with their covariance, and finds 95 % of the visible corners or more.
+TEST(Corners, NoisierCornersKeepAnHonestCovariance) {
+  for (const std::string name : {"paper", "baxter_c920", "franka_d435"}) {
+    Scenario s = load_scenario(std::string(SELFVIEW_SOURCE_DIR) + "/config/scenarios/" + name + ".yaml");
+    s.imaging.read_noise_grey = 8.0;
+    const SelfViewSimulator sim(s);
+    std::mt19937_64 rng(53);
+    int visible = 0, invented = 0, quiet = 0, noisy = 0;
+    double z2_quiet = 0.0, z2_noisy = 0.0;
+    for (int i = 0; i < 24; ++i) {
+      const std::uint64_t online_seed = rng();
+      const Shot shot = sim.online_shot(online_seed, sim.draw_disturbance(size_t(i) % s.cases.size(), rng));
+      const Frame f = sim.render(shot);
+      const auto obs = extract_corners(f.image, s.camera, corner_models(s, shot.cam_from_gripper), shot.cam_from_gripper);
+      for (size_t k = 0; k < obs.size(); ++k) {
+        const CornerTruth& t = f.truth.corners[k];
+        visible += t.visible;
+        if (!obs[k].visible) continue;
+        if (!t.visible) {
+          ++invented;
+          continue;
+        }
+        const Eigen::Vector2d e = obs[k].px - t.px;
+        const double z2 = e.dot(obs[k].quality.covariance_px2.inverse() * e);
+        EXPECT_LE(obs[k].quality.std_px, CornerOptions{}.max_std_px);
+        if (obs[k].quality.std_px > 0.15)
+          z2_noisy += z2, ++noisy;
+        else
+          z2_quiet += z2, ++quiet;
+      }
+    }
+    const int found = quiet + noisy;
+    std::printf("%s, read noise 8: %d of %d visible found, %d invented; std <= 0.15 px: %d, mean z^2 %.2f; "
+                "std > 0.15 px: %d, mean z^2 %.2f\n",
+                name.c_str(), found, visible, invented, quiet, quiet ? z2_quiet / quiet : 0.0, noisy,
+                noisy ? z2_noisy / noisy : 0.0);
+    EXPECT_EQ(invented, 0) << name;
+    EXPECT_GE(found, 0.95 * visible) << name;
+    ASSERT_GE(quiet, 20) << name;
+    ASSERT_GE(noisy, 5) << name;
+    EXPECT_LE(z2_noisy / noisy, 1.25 * z2_quiet / quiet) << name;
+  }
+}
+
 TEST(Corners, AnOccludedCornerIsNotInvented) {
   // A block in front of inner_right_back has a corner of its own with the
   // same two edge directions a few pixels away: only the pose gate (one
@@ -775,6 +822,9 @@ TEST(Corners, ADimOrNoisyEdgeIsNotCalledBent) {
         s.imaging.read_noise_grey = 8.0;
       CornerOptions fixed, adaptive;
       fixed.max_residual_sigmas = 0.0;
+      // The on-line calibrator's gate at its default noise (3 x sigma_px 0.05): this test is of the
+      // straightness limit, not of the noisier corners the extractor also reports.
+      fixed.max_std_px = adaptive.max_std_px = 0.15;
       const OptionComparison c = compare_options(s, fixed, adaptive, 16, 48);
       const Errors &ef = c.a, &ea = c.b;
       const int visible = c.visible;
@@ -806,6 +856,7 @@ TEST(Corners, ANoisyCameraKeepsItsCorners) {
       s.imaging.read_noise_grey = read_noise;
       CornerOptions fixed, with_noise;
       fixed.flank_noise_sigmas = 0.0;
+      fixed.max_std_px = with_noise.max_std_px = 0.15;  // the on-line calibrator's gate, as above
       const OptionComparison c = compare_options(s, fixed, with_noise, 20, 41);
       const Errors &ef = c.a, &en = c.b;
       const int visible = c.visible;

@@ -139,8 +139,14 @@ struct CornerOptions {
   /// (min_gradient, max_flank_ratio) stay on the pixels as they are.
   double gamma = 1.0;
   /// A corner whose predicted standard deviation (CornerQuality::std_px)
-  /// exceeds this is not reported: the evidence is too thin to be honest.
-  double max_std_px = 0.15;
+  /// exceeds this is not reported. The prediction stays as honest above
+  /// 0.15 px as below it: on three scenarios' rows under read noise, blur,
+  /// uneven light and shadow, the corners with std 0.15-0.5 px show a mean
+  /// squared Mahalanobis error of 2.7-9 against 3.2-11 for the rest (docs/crb.md),
+  /// so a noisy corner is reported with its covariance and its user weighs
+  /// it. A consumer that weighs every corner alike gates on its own noise
+  /// (online::OnlineOptions::max_corner_std_sigmas).
+  double max_std_px = 0.5;
   double min_angle_deg = 15.0;         ///< between the two edges
   double support_px = 10.0;            ///< both edges must have inliers this close to the corner
   /// Per edge, inliers / scan lines inside the image. In a PCC image a disc
