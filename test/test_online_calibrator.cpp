@@ -328,6 +328,7 @@ TEST(OnlineCalibrator, OptionsFileRoundTripAndErrors) {
   o.update_method = online::UpdateMethod::kFirstOrder;
   o.filter = true;
   o.corners.gamma = 2.2;
+  o.max_corner_std_sigmas = 4.5;
   const std::string dir = ::testing::TempDir();
   const std::string good = dir + "/online_ok.yaml", unknown = dir + "/online_unknown.yaml";
   write_file_atomic(good, online::online_options_yaml(o, "test"));
@@ -336,6 +337,7 @@ TEST(OnlineCalibrator, OptionsFileRoundTripAndErrors) {
   EXPECT_EQ(back.update_method, online::UpdateMethod::kFirstOrder);
   EXPECT_TRUE(back.filter);
   EXPECT_DOUBLE_EQ(back.corners.gamma, 2.2);
+  EXPECT_DOUBLE_EQ(back.max_corner_std_sigmas, 4.5);
   write_file_atomic(unknown, "version: 1\ncorner_gamma: 0\n");
   try {
     online::load_online_options(unknown);
@@ -413,6 +415,39 @@ TEST(OnlineCalibratorImages, SideLinesReduceTheRotationError) {
               rms0, rms1, double(lines) / n);
   EXPECT_GE(lines, 2 * n);
   EXPECT_LT(rms1, 0.5 * rms0);  // 0.0100 vs 0.0342 deg measured
+}
+
+TEST(OnlineCalibratorImages, CornersNoisierThanItsNoiseAreNotUsed) {
+  // The update weighs every corner as sigma_px; the extractor reports corners up to 0.5 px std. On
+  // rendered frames at read noise 8 the calibrator uses only those within max_corner_std_sigmas x
+  // sigma_px (3 x 0.05 px), and with a looser limit it gets the noisier ones too.
+  Scenario s = S();
+  s.imaging.read_noise_grey = 8.0;
+  const sim::SelfViewSimulator sim(s);
+  std::mt19937_64 rng(89);
+  int kept_noisy[2] = {0, 0}, used[2] = {0, 0};
+  for (int k = 0; k < 12; ++k) {
+    const sim::Frame f = sim.render(sim.online_shot(rng(), sim.draw_disturbance(size_t(k % 2), rng)));
+    for (int loose = 0; loose < 2; ++loose) {
+      OnlineOptions o;
+      if (loose) o.max_corner_std_sigmas = 10.0;
+      OnlineCalibrator cal(s.camera, s.gripper_points, s.fingers, s.mount.cam_from_gripper(), o);
+      const OnlineResult r = cal.process(f.image, 0.0);
+      for (const auto& c : r.corners) {
+        if (!c.visible) continue;
+        ++used[loose];
+        kept_noisy[loose] += c.quality.std_px > 3.0 * o.sigma_px;
+      }
+    }
+  }
+  std::printf("corners used: %d with the limit 3 sigma_px (%d over it), %d with 10 sigma_px (%d over 3 sigma_px)\n",
+              used[0], kept_noisy[0], used[1], kept_noisy[1]);
+  EXPECT_EQ(kept_noisy[0], 0);
+  EXPECT_GT(kept_noisy[1], 0);
+  EXPECT_EQ(used[1], used[0] + kept_noisy[1]);
+  OnlineOptions bad;
+  bad.max_corner_std_sigmas = 0.0;
+  EXPECT_THROW(bad.validate(), std::invalid_argument);
 }
 
 }  // namespace

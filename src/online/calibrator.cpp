@@ -62,6 +62,8 @@ void OnlineOptions::validate() const {
   nonneg(stale_after_s, "stale_after_s");
   if (!(lost_after_s >= stale_after_s)) bad("lost_after_s must be >= stale_after_s");
   if (!std::isfinite(sigma_px)) bad("sigma_px must be finite");
+  if (!(std::isfinite(max_corner_std_sigmas) && max_corner_std_sigmas > 0.0))
+    bad("max_corner_std_sigmas must be finite and > 0, got " + std::to_string(max_corner_std_sigmas));
   nonneg(side_line_floor_px, "side_line_floor_px");
   if (!(max_side_line_residual_px > 0.0)) bad("max_side_line_residual_px must be > 0");
   if (!(std::isfinite(corners.gamma) && corners.gamma > 0.0))
@@ -233,12 +235,14 @@ std::vector<detect::CornerObservation> extract_or_acquire(const cv::Mat& grey, c
                                                           const std::vector<detect::CornerModel>& models,
                                                           const Eigen::Isometry3d& predicted,
                                                           const OnlineOptions& opt) {
-  auto corners = detect::extract_corners(grey, cam, models, predicted, opt.corners);
+  detect::CornerOptions co = opt.corners;
+  if (opt.sigma_px > 0.0) co.max_std_px = std::min(co.max_std_px, opt.max_corner_std_sigmas * opt.sigma_px);
+  auto corners = detect::extract_corners(grey, cam, models, predicted, co);
   const auto count = [](const std::vector<detect::CornerObservation>& c) {
     return int(std::count_if(c.begin(), c.end(), [](const detect::CornerObservation& o) { return o.visible; }));
   };
   if (!opt.acquire_when_lost || count(corners) >= opt.min_recalibration_corners) return corners;
-  auto acquired = detect::acquire_corners(grey, cam, models, predicted, opt.corners);
+  auto acquired = detect::acquire_corners(grey, cam, models, predicted, co);
   if (count(acquired) > count(corners)) {
     for (auto& o : acquired)
       if (o.visible) o.reason = "acquired in the whole image";

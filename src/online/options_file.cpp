@@ -49,6 +49,7 @@ const std::map<std::string, Field>& fields() {
       {"stale_after_s", field(&OnlineOptions::stale_after_s)},
       {"lost_after_s", field(&OnlineOptions::lost_after_s)},
       {"sigma_px", field(&OnlineOptions::sigma_px)},
+      {"max_corner_std_sigmas", field(&OnlineOptions::max_corner_std_sigmas)},
       {"estimate_jaw_opening", field(&OnlineOptions::estimate_jaw_opening)},
       {"use_side_lines", field(&OnlineOptions::use_side_lines)},
       {"side_line_floor_px", field(&OnlineOptions::side_line_floor_px)},

@@ -119,6 +119,13 @@ struct OnlineOptions {
   /// Corner noise standard deviation (pixels) for the covariance and the
   /// filter. <= 0: estimate from the residual where it has redundancy.
   double sigma_px = 0.05;
+  /// With sigma_px > 0: a corner whose own predicted std
+  /// (detect::CornerQuality::std_px) exceeds this many sigma_px is not used
+  /// (the extractor is run with max_std_px at most that). The update weighs
+  /// every corner as sigma_px, so a much noisier one would count as if it
+  /// were as good; 3 x 0.05 px = 0.15 px. The extractor's own limit
+  /// (corners.max_std_px) stands where it is lower, and alone when sigma_px <= 0.
+  double max_corner_std_sigmas = 3.0;
   /// Estimate the jaw opening as a seventh unknown (when the caller gives
   /// none). Needs >= 4 corners.
   bool estimate_jaw_opening = false;

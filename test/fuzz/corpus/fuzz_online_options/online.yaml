@@ -10,6 +10,7 @@ filter: false
 filter_time_constant_s: 2
 jump_threshold: 22.5
 lost_after_s: 5
+max_corner_std_sigmas: 3
 max_prediction_offset_px: 100
 max_reprojection_px: 0.6
 max_residual_px: 0.5
