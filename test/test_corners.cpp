@@ -17,6 +17,7 @@
 #include <random>
 
 #include <nlohmann/json.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "selfview/detect/corners.h"
 #include "selfview/sim/imaging.h"
@@ -538,6 +539,89 @@ TEST(Corners, AFingertipEdgeBesideADiscIsNotBroken) {
   }
   std::printf("baxter_c920, a corner occluded: %d found, %d invented\n", e.n, e.false_visible);
   EXPECT_EQ(e.false_visible, 0);
+}
+
+// In a PCC view a dark plate disc under a fingertip corner leaves the edges there without a step,
+// so their inliers stop short of the corner. Told the plate (ContactPlate), the extractor extrapolates
+// the edges over the disc. On three scenarios' seeded PCC frames, with the plate against without:
+// more corners, none invented, the added ones' covariance as honest as the rest's; and a block that
+// hides a corner is still refused.
+TEST(Corners, AFingertipEdgeOverAPlateDiscReachesItsCorner) {
+  struct Count {
+    int n = 0, invented = 0;
+    double sq = 0.0, worst = 0.0, z2 = 0.0;
+    void add(const CornerObservation& o, const CornerTruth& t) {
+      if (!o.visible) return;
+      if (!t.visible) {
+        ++invented;
+        return;
+      }
+      const Eigen::Vector2d e = o.px - t.px;
+      sq += e.squaredNorm(), worst = std::max(worst, e.norm()), z2 += e.dot(o.quality.covariance_px2.inverse() * e);
+      ++n;
+    }
+  };
+  auto contact = [](const Scenario& s, const Shot& shot) {
+    return ContactPlate{shot.cam_from_plate, s.plate.cols, s.plate.rows, s.plate.pitch_m, 0.5 * s.plate.disc_diameter_m};
+  };
+  for (const std::string name : {"franka_d435", "paper", "baxter_c920"}) {
+    const Scenario s = load_scenario(std::string(SELFVIEW_SOURCE_DIR) + "/config/scenarios/" + name + ".yaml");
+    const SelfViewSimulator sim(s);
+    std::mt19937_64 rng(44);
+    int visible = 0;
+    Count without, with, added;
+    for (int i = 0; i < 16; ++i) {
+      const auto d = sim.draw_disturbance(size_t(i) % s.cases.size(), rng);
+      const Shot shot = sim.random_pcc_shot(rng, d);
+      const Frame f = sim.render(shot);
+      const auto models = corner_models(s, shot.cam_from_gripper);
+      const ContactPlate plate = contact(s, shot);
+      const auto a = extract_corners(f.image, s.camera, models, shot.cam_from_gripper);
+      const auto b = extract_corners(f.image, s.camera, models, shot.cam_from_gripper, CornerOptions{}, &plate);
+      for (size_t k = 0; k < a.size(); ++k) {
+        visible += f.truth.corners[k].visible;
+        without.add(a[k], f.truth.corners[k]);
+        with.add(b[k], f.truth.corners[k]);
+        if (b[k].visible && !a[k].visible) added.add(b[k], f.truth.corners[k]);
+      }
+    }
+    std::printf("%s PCC frames: %d visible; without the plate %d found, rms %.3f px, mean z^2 %.2f; with it %d "
+                "found, rms %.3f px, worst %.3f px, mean z^2 %.2f (the %d added: %.2f)\n",
+                name.c_str(), visible, without.n, std::sqrt(without.sq / std::max(1, without.n)),
+                without.z2 / std::max(1, without.n), with.n, std::sqrt(with.sq / std::max(1, with.n)), with.worst,
+                with.z2 / std::max(1, with.n), added.n, added.z2 / std::max(1, added.n));
+    EXPECT_EQ(with.invented, 0) << name;
+    EXPECT_GE(with.n, without.n) << name;
+    EXPECT_GE(with.n, 0.95 * visible) << name;
+    EXPECT_LT(with.worst, 0.5) << name;
+    if (name == "franka_d435") {
+      EXPECT_GE(added.n, visible / 10) << name;
+      EXPECT_LE(added.z2 / added.n, 1.5 * without.z2 / without.n) << name;
+    }
+  }
+  // A corner covered by something of the board's shade (a patch 24 px across painted over it), in
+  // turn each corner of each frame: refused with the plate as without it, over a disc or not.
+  const Scenario s = load_scenario(std::string(SELFVIEW_SOURCE_DIR) + "/config/scenarios/franka_d435.yaml");
+  const SelfViewSimulator sim(s);
+  std::mt19937_64 rng(45);
+  int covered = 0, invented = 0;
+  for (int i = 0; i < 24; ++i) {
+    const Shot shot = sim.random_pcc_shot(rng, sim.draw_disturbance(size_t(i) % s.cases.size(), rng));
+    Frame f = sim.render(shot);
+    const size_t k = size_t(i) % f.truth.corners.size();
+    if (!f.truth.corners[k].visible) continue;
+    const Eigen::Vector2d c = f.truth.corners[k].px;
+    cv::rectangle(f.image, cv::Point(int(c.x()) - 12, int(c.y()) - 12), cv::Point(int(c.x()) + 12, int(c.y()) + 12),
+                  cv::Scalar(200), cv::FILLED);
+    const ContactPlate plate = contact(s, shot);
+    const auto obs = extract_corners(f.image, s.camera, corner_models(s, shot.cam_from_gripper), shot.cam_from_gripper,
+                                     CornerOptions{}, &plate);
+    ++covered;
+    invented += obs[k].visible;
+  }
+  std::printf("franka_d435 PCC frames, a corner covered: %d covered, %d reported\n", covered, invented);
+  EXPECT_GE(covered, 16);
+  EXPECT_EQ(invented, 0);
 }
 
 TEST(Corners, OutOfViewCornersAreNotVisibleAndNothingIsInvented) {

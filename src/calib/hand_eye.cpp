@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <functional>
+#include <optional>
 
 #include <Eigen/Cholesky>
 #include <Eigen/LU>
@@ -206,9 +207,16 @@ HandEyeResult calibrate_hand_eye(const cv::Mat& gray, const CameraModel& camera_
     }
     return res.inferred_points ? inner == 4 : all >= options.min_corners;
   };
-  res.corners = detect::extract_corners(gray, cam, models, guess, options.corners);
+  // The fingertips stand on the plate: a fingertip edge that runs over a disc as dark as the finger
+  // may reach its corner over it (detect::ContactPlate). Its size must be known.
+  std::optional<detect::ContactPlate> contact;
+  if (pattern.kind == detect::PlatePattern::Kind::kCircles && pattern.disc_diameter_m > 0.0)
+    contact = detect::ContactPlate{cam_from_plate, pattern.cols, pattern.rows, pattern.pitch_m,
+                                   0.5 * pattern.disc_diameter_m};
+  const detect::ContactPlate* on_plate = contact ? &*contact : nullptr;
+  res.corners = detect::extract_corners(gray, cam, models, guess, options.corners, on_plate);
   if (!usable(res.corners)) {
-    auto acquired = detect::acquire_corners(gray, cam, models, guess, options.corners);
+    auto acquired = detect::acquire_corners(gray, cam, models, guess, options.corners, on_plate);
     if (usable(acquired)) res.corners = std::move(acquired);
   }
   std::vector<int> used;  // indices into fe.gripper_points

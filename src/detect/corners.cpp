@@ -8,6 +8,7 @@
 #include <limits>
 #include <optional>
 #include <stdexcept>
+#include <vector>
 
 #include <Eigen/Eigenvalues>
 #include <Eigen/LU>
@@ -116,9 +117,70 @@ std::optional<Eigen::Vector2d> edge_line_corner_px(const CameraModel& cam, const
 
 namespace corner_detail {
 
+bool over_plate_discs(const CameraModel& cam, const ContactPlate& plate, const Eigen::Vector2d& centre,
+                      const Eigen::Vector2d& d, double s0, double s1, double margin_px) {
+  if (!(plate.cols > 0 && plate.rows > 0 && plate.pitch_m > 0.0 && plate.disc_radius_m > 0.0) || !(s1 >= s0))
+    return false;
+  const Eigen::Isometry3d plate_from_cam = plate.cam_from_plate.inverse();
+  const Eigen::Vector3d origin = plate_from_cam.translation();
+  // Near a disc: some point within margin_px of px (its centre and eight round it) back-projects
+  // into one of the lattice's discs.
+  auto near_disc = [&](const Eigen::Vector2d& px) {
+    for (int a = -1; a < 8; ++a) {
+      const Eigen::Vector2d q = a < 0 ? px : px + margin_px * Eigen::Vector2d(std::cos(a * M_PI / 4), std::sin(a * M_PI / 4));
+      const Eigen::Vector3d ray = plate_from_cam.linear() * back_project_ray(cam, q);
+      if (!(std::abs(ray.z()) > 1e-12)) continue;
+      const double t = -origin.z() / ray.z();
+      if (!(t > 0.0)) continue;
+      const Eigen::Vector3d x = origin + t * ray;
+      const double i = std::clamp(std::round(x.x() / plate.pitch_m), 0.0, double(plate.cols - 1));
+      const double j = std::clamp(std::round(x.y() / plate.pitch_m), 0.0, double(plate.rows - 1));
+      if (std::hypot(x.x() - i * plate.pitch_m, x.y() - j * plate.pitch_m) <= plate.disc_radius_m) return true;
+    }
+    return false;
+  };
+  for (double s = s0; s <= s1 + 1e-9; s += 1.0)
+    if (!near_disc(centre + s * d)) return false;
+  return near_disc(centre + s1 * d);
+}
+
+bool dark_on_both_sides(const cv::Mat& img, const CameraModel& cam, const Line& line, const Eigen::Vector2d& centre,
+                        const Eigen::Vector2d& d, double s0, double s1, double off_px) {
+  const Eigen::Vector2d n(-line.dir.y(), line.dir.x());
+  // The grey levels off_px either side of the line (distorted pixels) where it passes scan position s.
+  auto sides = [&](double s, float* a, float* b) {
+    const Eigen::Vector2d q = to_ideal(cam, centre + s * d);
+    const Eigen::Vector2d on = line.point + line.dir.dot(q - line.point) * line.dir;
+    const auto pa = from_ideal(cam, on + off_px * n), pb = from_ideal(cam, on - off_px * n);
+    if (!pa || !pb) return false;
+    const auto va = sample(img, pa->x(), pa->y()), vb = sample(img, pb->x(), pb->y());
+    if (!va || !vb) return false;
+    *a = *va, *b = *vb;
+    return true;
+  };
+  // The step where the edge shows: its two sides over the 10 px beyond its nearest inlier.
+  double sum_a = 0.0, sum_b = 0.0;
+  int k = 0;
+  for (double s = line.nearest_s; s <= line.nearest_s + 10.0; s += 1.0) {
+    float a, b;
+    if (sides(s, &a, &b)) sum_a += a, sum_b += b, ++k;
+  }
+  if (k == 0) return false;
+  const double mid = 0.5 * (sum_a + sum_b) / k;
+  std::vector<float> brighter;
+  for (double s = s0; s <= s1 + 1e-9; s += 1.0) {
+    float a, b;
+    if (!sides(s, &a, &b)) return false;
+    brighter.push_back(std::max(a, b));
+  }
+  if (brighter.empty()) return false;
+  std::nth_element(brighter.begin(), brighter.begin() + brighter.size() / 2, brighter.end());
+  return brighter[brighter.size() / 2] < mid;
+}
+
 Attempt attempt(const cv::Mat& img, const CameraModel& cam, const Eigen::Vector2d& centre,
                 const Eigen::Vector2d dir[2], const double len_px[2], const std::optional<Eigen::Vector2d>& side,
-                double radius, const CornerOptions& o) {
+                double radius, const CornerOptions& o, const ContactPlate* plate) {
   Attempt at;
   at.q.search_radius_px = radius;
   const double cosang = std::clamp(dir[0].dot(dir[1]), -1.0, 1.0);
@@ -204,7 +266,17 @@ Attempt attempt(const cv::Mat& img, const CameraModel& cam, const Eigen::Vector2
                   " px, allowed " + std::to_string(allowed) + " px)";
       return at;
     }
-    if (line->nearest_s > near + o.support_px - o.near_px) {
+    // The edge's inliers must reach to within support_px of the corner. On the plate of a PCC image
+    // the stretch between may instead lie over a disc, where a finger as dark as the disc shows no
+    // step: the line is then extrapolated over it (its covariance grows accordingly). The disc's
+    // rim stays out of reach of the scan lines' flank tests (kFlankInnerPx + kFlankSpanPx) and
+    // the blur, so that much beside a disc counts as over it.
+    const double gap_end = line->nearest_s - (o.support_px - o.near_px);
+    if (gap_end > near &&
+        !(plate &&
+          over_plate_discs(cam, *plate, centre, d, near, gap_end,
+                           (kFlankInnerPx + kFlankSpanPx) * blur.blur_scale + 1.0) &&
+          dark_on_both_sides(img, cam, *line, centre, d, near, gap_end, 4.0 * blur.blur_scale))) {
       at.reason = "edge " + std::to_string(k) + ": does not reach the corner";
       return at;
     }
@@ -357,7 +429,7 @@ std::vector<Eigen::Vector2d> candidates(const cv::Mat& img, const Eigen::Vector2
 }
 
 CornerObservation observe(const cv::Mat& img, const CameraModel& cam, const CornerModel& m,
-                          const Eigen::Isometry3d& T, const CornerOptions& o) {
+                          const Eigen::Isometry3d& T, const CornerOptions& o, const ContactPlate* plate) {
   CornerObservation obs;
   obs.name = m.name;
   obs.side.reason = "the corner is not found";
@@ -368,10 +440,10 @@ CornerObservation observe(const cv::Mat& img, const CameraModel& cam, const Corn
     obs.reason = "not observable from the predicted pose (edges hidden or behind the camera)";
     return obs;
   }
-  Attempt best = attempt(img, cam, c, dir, len, side, o.search_radius_px, o);
+  Attempt best = attempt(img, cam, c, dir, len, side, o.search_radius_px, o, plate);
   for (size_t w = 0; !best.ok && w < o.widen_px.size(); ++w) {
     for (const Eigen::Vector2d& cand : candidates(img, c, o.widen_px[w], 16)) {
-      const Attempt a = attempt(img, cam, cand, dir, len, side, o.search_radius_px, o);
+      const Attempt a = attempt(img, cam, cand, dir, len, side, o.search_radius_px, o, plate);
       if (a.ok && (!best.ok || a.q.residual_px[0] + a.q.residual_px[1] < best.q.residual_px[0] + best.q.residual_px[1]))
         best = a;
     }
@@ -442,11 +514,11 @@ void gate_by_pose(const CameraModel& cam, const std::vector<CornerModel>& models
 std::vector<CornerObservation> extract_corners(const cv::Mat& gray, const CameraModel& cam,
                                                const std::vector<CornerModel>& models,
                                                const Eigen::Isometry3d& cam_from_gripper,
-                                               const CornerOptions& options) {
+                                               const CornerOptions& options, const ContactPlate* plate) {
   check_inputs(gray, options);
   std::vector<CornerObservation> out;
   out.reserve(models.size());
-  for (const CornerModel& m : models) out.push_back(observe(gray, cam, m, cam_from_gripper, options));
+  for (const CornerModel& m : models) out.push_back(observe(gray, cam, m, cam_from_gripper, options, plate));
   if (options.max_pose_residual_px > 0.0) gate_by_pose(cam, models, cam_from_gripper, options.max_pose_residual_px, &out);
   return out;
 }

@@ -20,7 +20,8 @@ using corner_detail::predict;
 
 std::vector<CornerObservation> acquire_corners(const cv::Mat& gray, const CameraModel& cam,
                                                const std::vector<CornerModel>& models,
-                                               const Eigen::Isometry3d& nominal, const CornerOptions& options) {
+                                               const Eigen::Isometry3d& nominal, const CornerOptions& options,
+                                               const ContactPlate* plate) {
   check_inputs(gray, options);
   // Corner candidates all over the image; a low quality level, since the
   // crisp corners of an object can dwarf the fingertips' response.
@@ -38,7 +39,7 @@ std::vector<CornerObservation> acquire_corners(const cv::Mat& gray, const Camera
     std::optional<Eigen::Vector2d> side;
     if (!predict(cam, models[mi], nominal, &c, &rounding, dir, len, &side)) continue;
     for (const cv::Point2f& p : raw) {
-      const Attempt a = attempt(gray, cam, Eigen::Vector2d(p.x, p.y), dir, len, side, 3.0, options);
+      const Attempt a = attempt(gray, cam, Eigen::Vector2d(p.x, p.y), dir, len, side, 3.0, options, plate);
       if (a.ok)  // the sharp corner, by the rounding's offset in the nominal view
         picks[mi].push_back({a.px - rounding, (a.q.residual_px[0] + a.q.residual_px[1]) /
                                        std::sqrt(double(a.q.inliers[0] + a.q.inliers[1]))});
@@ -102,7 +103,7 @@ std::vector<CornerObservation> acquire_corners(const cv::Mat& gray, const Camera
     return none;
   }
   // With the pose found, extract every corner as in tracking.
-  return extract_corners(gray, cam, models, *pose, options);
+  return extract_corners(gray, cam, models, *pose, options, plate);
 }
 
 }  // namespace selfview::detect

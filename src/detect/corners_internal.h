@@ -219,7 +219,16 @@ struct Attempt {
 /// directions `dir` (unit, pixels) and lengths `len_px`.
 Attempt attempt(const cv::Mat& img, const CameraModel& cam, const Eigen::Vector2d& centre,
                 const Eigen::Vector2d dir[2], const double len_px[2], const std::optional<Eigen::Vector2d>& side,
-                double radius, const CornerOptions& o);
+                double radius, const CornerOptions& o, const ContactPlate* plate = nullptr);
+/// Whether every point of the stretch [s0, s1] (px) of the edge from `centre` along `d` (distorted
+/// pixels) lies within margin_px of a disc of the plate (by its back-projection onto the plate).
+bool over_plate_discs(const CameraModel& cam, const ContactPlate& plate, const Eigen::Vector2d& centre,
+                      const Eigen::Vector2d& d, double s0, double s1, double margin_px);
+/// Whether, along that stretch, the image off_px either side of `line` (ideal pixels) is darker
+/// than the middle of the step the line shows over its 10 px beyond its nearest inlier (median over
+/// the stretch): a dark finger over a dark disc, not an occluder's brighter shade.
+bool dark_on_both_sides(const cv::Mat& img, const CameraModel& cam, const Line& line, const Eigen::Vector2d& centre,
+                        const Eigen::Vector2d& d, double s0, double s1, double off_px);
 /// Throws std::invalid_argument unless an 8-bit grey image and a positive, finite gamma.
 void check_inputs(const cv::Mat& gray, const CornerOptions& o);
 /// Predicted image corner `c` (where the edges' lines meet: edge_line_corner_px, off the sharp

@@ -182,8 +182,15 @@ CornerStats run(const Scenario& s, const std::string& label, bool online, Predic
     const Eigen::Isometry3d p = pred == Prediction::kTrue ? shot.cam_from_gripper : nominal;
     const auto models = corner_models(s, p);
     const auto true_models = pred == Prediction::kTrue ? models : corner_models(s, shot.cam_from_gripper);
-    const auto obs = pred == Prediction::kAcquire ? acquire_corners(f.image, s.camera, models, p, co)
-                                                  : extract_corners(f.image, s.camera, models, p, co);
+    // A PCC view: the extractor is told the plate the fingertips stand on (ContactPlate), as
+    // calibrate-hand-eye tells it the plate's detected pose; here its true pose.
+    std::optional<ContactPlate> contact;
+    if (shot.has_plate)
+      contact = ContactPlate{shot.cam_from_plate, s.plate.cols, s.plate.rows, s.plate.pitch_m,
+                             0.5 * s.plate.disc_diameter_m};
+    const ContactPlate* on_plate = contact ? &*contact : nullptr;
+    const auto obs = pred == Prediction::kAcquire ? acquire_corners(f.image, s.camera, models, p, co, on_plate)
+                                                  : extract_corners(f.image, s.camera, models, p, co, on_plate);
     ++st.frames;
     for (size_t k = 0; k < obs.size(); ++k) {
       const sim::CornerTruth& t = f.truth.corners[k];

@@ -49,7 +49,10 @@ PccImageCalibration calibrate_pcc_image(const CameraModel& cam, const Plate& pla
   out.cam_from_plate = plate_facing_away(plate_pose.cam_from_model);
 
   const auto models = detect::corner_models(points, fingers, nominal);
-  const auto obs = detect::extract_corners(image, cam, models, nominal, corner_options);
+  // The fingertips stand on the plate (detect::ContactPlate): the lattice frame of the pose solve.
+  const detect::ContactPlate contact{plate_pose.cam_from_model, plate.cols, plate.rows, plate.pitch_m,
+                                     0.5 * plate.disc_diameter_m};
+  const auto obs = detect::extract_corners(image, cam, models, nominal, corner_options, &contact);
   std::vector<Eigen::Vector3d> g;
   std::vector<Eigen::Vector2d> cpx;
   for (size_t i = 0; i < obs.size(); ++i)

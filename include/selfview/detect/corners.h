@@ -82,6 +82,23 @@ std::vector<CornerModel> corner_models(const Scenario& s, const Eigen::Isometry3
 std::vector<CornerModel> corner_models(const std::vector<GripperPoint>& gripper_points, const Fingers& fingers,
                                        const Eigen::Isometry3d& cam_from_gripper);
 
+/// The plate under the fingertips in a PCC image: its disc lattice (disc
+/// (i, j) centred at (i pitch, j pitch, 0) in the lattice frame, for
+/// 0 <= i < cols and 0 <= j < rows) and the pose that the plate's detection
+/// gives it. The fingertips' contact-plane edges lie on the plate. Where such
+/// an edge runs over a disc as dark as the finger it shows no step. Given
+/// the plate, the extractor does not count that stretch next to the corner
+/// against the edge's reach (CornerOptions::support_px): the corner is where
+/// the rest of the edge's line leads, with the larger covariance of that
+/// extrapolation. Only where the stretch lies over a disc's image and is
+/// dark on both sides of the edge: a corner hidden by anything brighter is
+/// still refused.
+struct ContactPlate {
+  Eigen::Isometry3d cam_from_plate = Eigen::Isometry3d::Identity();
+  int cols = 0, rows = 0;
+  double pitch_m = 0.0, disc_radius_m = 0.0;
+};
+
 struct CornerOptions {
   double search_radius_px = 6.0;       ///< first search: the prediction is this good
   std::vector<double> widen_px = {24.0, 64.0};  ///< then candidates within these radii
@@ -229,12 +246,14 @@ struct CornerObservation {
   SideLine side;       ///< the side edge, when the model has one and options.side_edges
 };
 
-/// Extracts every modelled corner near its prediction from cam_from_gripper.
+/// Extracts every modelled corner near its prediction from cam_from_gripper;
+/// in a PCC image, given the plate the fingertips stand on (see ContactPlate).
 /// Throws std::invalid_argument on an empty or non-8-bit image.
 std::vector<CornerObservation> extract_corners(const cv::Mat& gray, const CameraModel& cam,
                                                const std::vector<CornerModel>& models,
                                                const Eigen::Isometry3d& cam_from_gripper,
-                                               const CornerOptions& options = {});
+                                               const CornerOptions& options = {},
+                                               const ContactPlate* plate = nullptr);
 
 /// Acquisition: the fingertip corners anywhere in the image, using only the
 /// edge directions of the nominal view (not its positions): every image
@@ -243,6 +262,7 @@ std::vector<CornerObservation> extract_corners(const cv::Mat& gray, const Camera
 std::vector<CornerObservation> acquire_corners(const cv::Mat& gray, const CameraModel& cam,
                                                const std::vector<CornerModel>& models,
                                                const Eigen::Isometry3d& nominal_cam_from_gripper,
-                                               const CornerOptions& options = {});
+                                               const CornerOptions& options = {},
+                                               const ContactPlate* plate = nullptr);
 
 }  // namespace selfview::detect
