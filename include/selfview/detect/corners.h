@@ -157,11 +157,11 @@ struct CornerOptions {
   double gamma = 1.0;
   /// A corner whose predicted standard deviation (CornerQuality::std_px)
   /// exceeds this is not reported. The prediction stays as honest above
-  /// 0.15 px as below it: on three scenarios' rows under read noise, blur,
-  /// uneven light and shadow, the corners with std 0.15-0.5 px show a mean
-  /// squared Mahalanobis error of 2.7-9 against 3.2-11 for the rest (docs/crb.md),
-  /// so a noisy corner is reported with its covariance and its user weighs
-  /// it. A consumer that weighs every corner alike gates on its own noise
+  /// 0.15 px as below it: at read noise 8 on three scenarios the corners
+  /// with a std over 0.15 px show a mean squared Mahalanobis error of
+  /// 2.2-3.3 against 3.4-3.6 for the rest (docs/crb.md). So a noisy corner
+  /// is reported with its covariance, and its user weighs it. A consumer that
+  /// weighs every corner alike gates on its own noise
   /// (online::OnlineOptions::max_corner_std_sigmas).
   double max_std_px = 0.5;
   double min_angle_deg = 15.0;         ///< between the two edges
