@@ -471,6 +471,51 @@ TEST(Corners, NoisierCornersKeepAnHonestCovariance) {
   }
 }
 
+// One of the Baxter scenario's back corners meets its edges at about 15 degrees, and under a PSF of
+// 1.5 px its fitted edges meet at a little less. The intersection's covariance carries the small
+// angle's amplification: those corners' mean squared Mahalanobis error is that of the others, so
+// the angle limit (10 degrees) keeps them, where 15 degrees lost them.
+TEST(Corners, ASmallAngleBetweenTheEdgesIsInTheCovariance) {
+  Scenario s = load_scenario(std::string(SELFVIEW_SOURCE_DIR) + "/config/scenarios/baxter_c920.yaml");
+  s.imaging.psf_sigma_px = 1.5;
+  CornerOptions at15;
+  at15.min_angle_deg = 15.0;
+  const SelfViewSimulator sim(s);
+  std::mt19937_64 rng(s.seed + 2);  // the frames of evaluate --mode corners' PSF rows
+  int visible = 0, found = 0, found15 = 0, narrow = 0;
+  double z2_narrow = 0.0, z2_rest = 0.0;
+  for (int i = 0; i < 40; ++i) {
+    const auto d = sim.draw_disturbance(size_t(i) % s.cases.size(), rng);
+    const Shot shot = sim.online_shot(rng(), d);
+    const Frame f = sim.render(shot);
+    const auto models = corner_models(s, shot.cam_from_gripper);
+    const auto obs = extract_corners(f.image, s.camera, models, shot.cam_from_gripper);
+    const auto obs15 = extract_corners(f.image, s.camera, models, shot.cam_from_gripper, at15);
+    for (size_t k = 0; k < obs.size(); ++k) {
+      const CornerTruth& t = f.truth.corners[k];
+      visible += t.visible;
+      found15 += obs15[k].visible && t.visible;
+      if (!obs[k].visible) continue;
+      ASSERT_TRUE(t.visible) << obs[k].name;
+      ++found;
+      const Eigen::Vector2d e = obs[k].px - t.px;
+      const double z2 = e.dot(obs[k].quality.covariance_px2.inverse() * e);
+      if (obs[k].quality.angle_deg < 15.0)
+        z2_narrow += z2, ++narrow;
+      else
+        z2_rest += z2;
+    }
+  }
+  std::printf("baxter_c920, PSF 1.5 px: %d visible; limit 15 deg %d found; limit 10 deg %d found, %d of them under "
+              "15 deg, mean z^2 %.2f against %.2f\n",
+              visible, found15, found, narrow, narrow ? z2_narrow / narrow : 0.0,
+              found > narrow ? z2_rest / (found - narrow) : 0.0);
+  EXPECT_GE(found, 0.95 * visible);
+  ASSERT_GE(narrow, 3);
+  EXPECT_GE(found, found15 + 3);
+  EXPECT_LE(z2_narrow / narrow, 1.5 * z2_rest / (found - narrow));
+}
+
 TEST(Corners, AnOccludedCornerIsNotInvented) {
   // A block in front of inner_right_back has a corner of its own with the
   // same two edge directions a few pixels away: only the pose gate (one

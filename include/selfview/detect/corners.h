@@ -164,7 +164,13 @@ struct CornerOptions {
   /// weighs every corner alike gates on its own noise
   /// (online::OnlineOptions::max_corner_std_sigmas).
   double max_std_px = 0.5;
-  double min_angle_deg = 15.0;         ///< between the two edges
+  /// Between the two edges. The intersection's covariance carries the
+  /// 1 / sin(angle) by which a small angle amplifies the edges' errors, and
+  /// max_std_px refuses what that makes too uncertain. This limit only keeps
+  /// out nearly parallel edges. One Baxter corner meets its edges at 14.6-15
+  /// degrees under blur or noise, and its mean squared Mahalanobis error
+  /// there is that of the others (docs/crb.md).
+  double min_angle_deg = 10.0;
   double support_px = 10.0;            ///< both edges must have inliers this close to the corner
   /// Per edge, inliers / scan lines inside the image. In a PCC image a disc
   /// beside a fingertip edge hides up to its diameter of it, 40 px of a
