@@ -421,6 +421,45 @@ TEST(CalibCli, RenderCalibrateCameraThenHandEyeMatchesTheTruth) {
   }
 }
 
+// calibrate-hand-eye tells the corner extractor the plate it has just found under the fingertips
+// (detect::ContactPlate). On the Franka scenario's PCC views a dark disc often lies under a
+// fingertip corner: without the plate the extractor finds fewer than 90 % of the corners there,
+// calibrate-hand-eye 95 % or more when its nominal pose is the true one. (From a nominal pose
+// farther off than the first search radius, a corner over a disc is not found: the wider search
+// starts from corner features, and such a corner shows none.)
+TEST(HandEye, TheExtractorIsToldThePlateUnderTheFingertips) {
+  const Scenario s = load_scenario(std::string(SELFVIEW_SOURCE_DIR) + "/config/scenarios/franka_d435.yaml");
+  const sim::SelfViewSimulator sim(s);
+  const detect::PlatePattern pattern =
+      detect::PlatePattern::parse("circles:" + std::to_string(s.plate.cols) + "x" + std::to_string(s.plate.rows) + ":" +
+                                  std::to_string(s.plate.pitch_m) + ":" + std::to_string(s.plate.disc_diameter_m));
+  GripperFile gripper = gripper_file_from_scenario(s);
+  std::mt19937_64 rng(47);
+  int visible = 0, plain = 0, hand_eye = 0;
+  for (int i = 0; i < 12; ++i) {
+    const sim::Shot shot = sim.random_pcc_shot(rng, sim.draw_disturbance(size_t(i) % s.cases.size(), rng));
+    const sim::Frame f = sim.render(shot);
+    const auto obs = detect::extract_corners(f.image, s.camera, detect::corner_models(s, shot.cam_from_gripper),
+                                             shot.cam_from_gripper);
+    HandEyeOptions ho;
+    ho.corners.gamma = s.imaging.gamma;
+    gripper.nominal_cam_from_gripper = shot.cam_from_gripper;
+    const HandEyeResult r = calibrate_hand_eye(f.image, s.camera, pattern, gripper, ho);
+    for (size_t k = 0; k < obs.size(); ++k) {
+      const sim::CornerTruth& t = f.truth.corners[k];
+      if (!t.visible) continue;
+      ++visible;
+      plain += obs[k].visible;
+      for (const auto& c : r.corners) hand_eye += c.name == t.name && c.visible;
+    }
+  }
+  std::printf("franka_d435 PCC views: %d corners visible, the extractor alone %d, calibrate-hand-eye %d\n", visible,
+              plain, hand_eye);
+  EXPECT_LT(plain, 0.9 * visible);
+  EXPECT_GE(hand_eye, 0.95 * visible);
+  EXPECT_LE(hand_eye, visible);
+}
+
 TEST(CalibCli, BadInputsGiveClearErrorsAndWriteNothing) {
   const fs::path dir = fs::path(::testing::TempDir()) / "calib_bad";
   fs::remove_all(dir);
