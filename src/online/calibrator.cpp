@@ -159,6 +159,8 @@ struct OnlineCalibrator::Impl {
   std::vector<GripperPoint> points;
   Fingers fingers;
   OnlineOptions opt;
+  /// opt.corners with max_std_px capped at max_corner_std_sigmas x sigma_px (set with opt, not per frame).
+  detect::CornerOptions corners;
   Eigen::Isometry3d reference = Eigen::Isometry3d::Identity();
   Eigen::Isometry3d base = Eigen::Isometry3d::Identity();
   Eigen::Isometry3d estimate = Eigen::Isometry3d::Identity();
@@ -231,12 +233,21 @@ struct OnlineCalibrator::Impl {
   bool filter(const Measurement& m, double stamp, Measurement* out);
 };
 
-std::vector<detect::CornerObservation> extract_or_acquire(const cv::Mat& grey, const CameraModel& cam,
-                                                          const std::vector<detect::CornerModel>& models,
-                                                          const Eigen::Isometry3d& predicted,
-                                                          const OnlineOptions& opt) {
+namespace {
+
+/// The extractor's options for the calibrator's own: the update weighs every corner as sigma_px, so
+/// none noisier than max_corner_std_sigmas x sigma_px.
+detect::CornerOptions calibrator_corner_options(const OnlineOptions& opt) {
   detect::CornerOptions co = opt.corners;
   if (opt.sigma_px > 0.0) co.max_std_px = std::min(co.max_std_px, opt.max_corner_std_sigmas * opt.sigma_px);
+  return co;
+}
+
+/// extract_or_acquire with the extractor's options already derived from opt.
+std::vector<detect::CornerObservation> search_corners(const cv::Mat& grey, const CameraModel& cam,
+                                                      const std::vector<detect::CornerModel>& models,
+                                                      const Eigen::Isometry3d& predicted, const OnlineOptions& opt,
+                                                      const detect::CornerOptions& co) {
   auto corners = detect::extract_corners(grey, cam, models, predicted, co);
   const auto count = [](const std::vector<detect::CornerObservation>& c) {
     return int(std::count_if(c.begin(), c.end(), [](const detect::CornerObservation& o) { return o.visible; }));
@@ -249,6 +260,15 @@ std::vector<detect::CornerObservation> extract_or_acquire(const cv::Mat& grey, c
     return acquired;
   }
   return corners;
+}
+
+}  // namespace
+
+std::vector<detect::CornerObservation> extract_or_acquire(const cv::Mat& grey, const CameraModel& cam,
+                                                          const std::vector<detect::CornerModel>& models,
+                                                          const Eigen::Isometry3d& predicted,
+                                                          const OnlineOptions& opt) {
+  return search_corners(grey, cam, models, predicted, opt, calibrator_corner_options(opt));
 }
 
 OnlineCalibrator::OnlineCalibrator(const CameraModel& cam, std::vector<GripperPoint> gripper_points, Fingers fingers,
@@ -264,6 +284,7 @@ OnlineCalibrator::OnlineCalibrator(const CameraModel& cam, std::vector<GripperPo
   impl_->points = std::move(gripper_points);
   impl_->fingers = fingers;
   impl_->opt = opt;
+  impl_->corners = calibrator_corner_options(opt);
   impl_->reference = reference;
   impl_->reset_state();
 }
@@ -286,6 +307,7 @@ void OnlineCalibrator::set_options(const OnlineOptions& opt) {
     impl_->filter_active = false;
   if (!opt.estimate_jaw_opening) impl_->opening_estimate.reset();
   impl_->opt = opt;
+  impl_->corners = calibrator_corner_options(opt);
 }
 
 const OnlineOptions& OnlineCalibrator::options() const { return impl_->opt; }
@@ -299,7 +321,7 @@ OnlineResult OnlineCalibrator::process(const cv::Mat& grey, double stamp_s, std:
   if (grey.type() != CV_8UC1) throw std::invalid_argument("on-line calibrator: expected an 8-bit grey image");
   const double opening = impl_->opening_for(jaw_opening_m);
   const auto models = detect::corner_models(impl_->points_at(opening), impl_->fingers_at(opening), impl_->estimate);
-  auto corners = extract_or_acquire(grey, impl_->cam, models, impl_->estimate, impl_->opt);
+  auto corners = search_corners(grey, impl_->cam, models, impl_->estimate, impl_->opt, impl_->corners);
   OnlineResult r = impl_->solve(std::move(corners), stamp_s, jaw_opening_m);
   r.time_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   impl_->last.time_ms = r.time_ms;

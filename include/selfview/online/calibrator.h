@@ -247,7 +247,8 @@ class OnlineCalibrator {
 
 /// The calibrator's corner search: extract_corners around the prediction,
 /// then acquire_corners in the whole image when that finds fewer corners
-/// than a recalibration needs and opt.acquire_when_lost is set.
+/// than a recalibration needs and opt.acquire_when_lost is set; both with
+/// max_std_px at most opt.max_corner_std_sigmas x opt.sigma_px.
 std::vector<detect::CornerObservation> extract_or_acquire(const cv::Mat& grey, const CameraModel& cam,
                                                           const std::vector<detect::CornerModel>& models,
                                                           const Eigen::Isometry3d& predicted,
