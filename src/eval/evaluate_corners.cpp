@@ -370,19 +370,23 @@ CornerEvaluation evaluate_corners(const Scenario& s, const CornerEvaluationOptio
   for (const auto& [label, v] : finger_variants(s, "PCC", false))
     ev.rows.push_back(run(v, label, false, Prediction::kTrue, n, o.seed + 9));
   {
-    // A block 10 x 10 x 30 mm standing in front of the inner right back corner (of the paper's
-    // scenario: inner faces at +-25 mm), placed from that corner so that it stays between the fingers,
-    // 2 mm clear of the inner face, on every gripper: centred 7 mm inside it along x, 4 mm towards the
-    // camera side along y and 16 mm back from the tips along z. Without an inner right back corner
-    // there is no such row.
+    // A block standing in front of the inner right back corner, placed from that corner so that it
+    // stays between the fingers, 2 mm clear of the inner face, on every gripper: 10 mm wide along x,
+    // centred 7 mm inside the inner face; 30 mm tall along z, centred 16 mm back from the tips. Along
+    // y (the finger's depth D) it spans 5/8 D, centred D/4 towards the front from the corner: the
+    // paper's 10 mm and 4 mm on its 16 mm deep fingers. It hides the back 9/16 of the tip's inner edge
+    // on every gripper, and leaves the rest to the inner front corner, which shares that edge.
+    // Without an inner right back corner there is no such row.
     const auto corner = std::find_if(s.gripper_points.begin(), s.gripper_points.end(),
                                      [](const GripperPoint& g) { return g.name == "inner_right_back"; });
     if (corner != s.gripper_points.end()) {
       Scenario v = s;
-      v.scene.object_size_m << 0.01, 0.01, 0.03;
+      const double D = s.fingers.depth_m;
+      v.scene.object_size_m << 0.01, 0.625 * D, 0.03;
       const double inward = corner->in_gripper.x() > 0.0 ? -1.0 : 1.0;
+      const double frontward = corner->in_gripper.y() > 0.0 ? -1.0 : 1.0;
       v.scene.object_centre_in_gripper_m =
-          corner->in_gripper + Eigen::Vector3d(inward * 0.007, -0.004, -0.016);
+          corner->in_gripper + Eigen::Vector3d(inward * 0.007, frontward * 0.25 * D, -0.016);
       ev.rows.push_back(run(v, "on-line, a corner occluded", true, Prediction::kTrue, n, o.seed + 4));
     }
   }
