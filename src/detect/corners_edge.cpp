@@ -236,11 +236,21 @@ std::vector<Peak> scan_runs(const cv::Mat& img, const CameraModel& cam, const Ei
           if (k >= 1 && k <= ns - 2 && grad[size_t(k)] >= by_ratio) clean = clean && grad[size_t(k)] < noise_floor();
       if (clean) cands.push_back(i);
     }
+    // Two maxima with no valley between them below kSamePeakValley of the lower are the top of one
+    // step's gradient: a defocused edge's is flat-topped, and noise ripples it into several maxima.
+    const auto same_peak = [&](int a, int b) {
+      if (std::abs(a - b) * cn > 1.5 * blur_scale) return false;
+      const float floor_v = float(kSamePeakValley) * std::min(grad[size_t(a)], grad[size_t(b)]);
+      for (int k = std::min(a, b) + 1; k < std::max(a, b); ++k)
+        if (grad[size_t(k)] < floor_v) return false;
+      return true;
+    };
     int best = -1;
     for (int i : cands) {
       bool isolated = true;
       for (int j : cands)
-        isolated = isolated && (j == i || std::abs(j - i) * cn > 3.0 * blur_scale || grad[size_t(j)] < 0.3f * grad[size_t(i)]);
+        isolated = isolated && (j == i || std::abs(j - i) * cn > 3.0 * blur_scale ||
+                                grad[size_t(j)] < 0.3f * grad[size_t(i)] || same_peak(i, j));
       if (isolated && (best < 0 || grad[size_t(i)] > grad[size_t(best)])) best = i;
     }
     if (best < 0) continue;

@@ -87,6 +87,9 @@ struct Peak {
 // max(kFlankInnerPx, kFlankWidths x the edge's blur width) for kFlankSpanPx.
 constexpr double kFlankInnerPx = 2.5, kFlankSpanPx = 1.0, kFlankWidths = 2.5;
 constexpr double kCentroidHalfPx = 2.5;  // the gradient centroid's half-window
+// Gradient maxima on one scan line are one step's when the gradient between them stays above this
+// fraction of the lower: two steps 3 widths (standard deviations of their blur) apart dip to 0.64.
+constexpr double kSamePeakValley = 0.7;
 // The coarse pass finds the edge's line near the corner; the fine pass then
 // follows that line to the far end.
 constexpr double kCoarseSpanPx = 90.0;
