@@ -424,9 +424,10 @@ TEST(CalibCli, RenderCalibrateCameraThenHandEyeMatchesTheTruth) {
 // calibrate-hand-eye tells the corner extractor the plate it has just found under the fingertips
 // (detect::ContactPlate). On the Franka scenario's PCC views a dark disc often lies under a
 // fingertip corner: without the plate the extractor finds fewer than 90 % of the corners there,
-// calibrate-hand-eye 95 % or more when its nominal pose is the true one. (From a nominal pose
-// farther off than the first search radius, a corner over a disc is not found: the wider search
-// starts from corner features, and such a corner shows none.)
+// calibrate-hand-eye 95 % or more. That holds from the true pose and from a nominal pose off by
+// more than the first search radius: over a disc a corner shows no corner feature for the wider
+// search to start from, and the extractor looks for it again from the pose that the corners found
+// first give on the plate.
 TEST(HandEye, TheExtractorIsToldThePlateUnderTheFingertips) {
   const Scenario s = load_scenario(std::string(SELFVIEW_SOURCE_DIR) + "/config/scenarios/franka_d435.yaml");
   const sim::SelfViewSimulator sim(s);
@@ -434,8 +435,13 @@ TEST(HandEye, TheExtractorIsToldThePlateUnderTheFingertips) {
       detect::PlatePattern::parse("circles:" + std::to_string(s.plate.cols) + "x" + std::to_string(s.plate.rows) + ":" +
                                   std::to_string(s.plate.pitch_m) + ":" + std::to_string(s.plate.disc_diameter_m));
   GripperFile gripper = gripper_file_from_scenario(s);
+  // The nominal pose off: the gripper 2 mm along x, 1.5 mm along y, and turned 1 degree about z.
+  Eigen::Isometry3d off = Eigen::Isometry3d::Identity();
+  off.linear() = Eigen::AngleAxisd(1.0 * M_PI / 180.0, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  off.translation() << 0.002, 0.0015, 0.0;
   std::mt19937_64 rng(47);
-  int visible = 0, plain = 0, hand_eye = 0;
+  int visible = 0, plain = 0, from_truth = 0, from_off = 0;
+  double nearest_offset_px = 1e9;
   for (int i = 0; i < 12; ++i) {
     const sim::Shot shot = sim.random_pcc_shot(rng, sim.draw_disturbance(size_t(i) % s.cases.size(), rng));
     const sim::Frame f = sim.render(shot);
@@ -445,19 +451,30 @@ TEST(HandEye, TheExtractorIsToldThePlateUnderTheFingertips) {
     ho.corners.gamma = s.imaging.gamma;
     gripper.nominal_cam_from_gripper = shot.cam_from_gripper;
     const HandEyeResult r = calibrate_hand_eye(f.image, s.camera, pattern, gripper, ho);
+    gripper.nominal_cam_from_gripper = shot.cam_from_gripper * off;
+    const HandEyeResult r_off = calibrate_hand_eye(f.image, s.camera, pattern, gripper, ho);
     for (size_t k = 0; k < obs.size(); ++k) {
       const sim::CornerTruth& t = f.truth.corners[k];
       if (!t.visible) continue;
       ++visible;
       plain += obs[k].visible;
-      for (const auto& c : r.corners) hand_eye += c.name == t.name && c.visible;
+      for (const auto& c : r.corners) from_truth += c.name == t.name && c.visible;
+      for (const auto& c : r_off.corners) from_off += c.name == t.name && c.visible;
+      const auto at_truth = project(s.camera, shot.cam_from_gripper * s.gripper_points[k].in_gripper);
+      const auto at_off = project(s.camera, shot.cam_from_gripper * off * s.gripper_points[k].in_gripper);
+      ASSERT_TRUE(at_truth && at_off);
+      nearest_offset_px = std::min(nearest_offset_px, (*at_truth - *at_off).norm());
     }
   }
-  std::printf("franka_d435 PCC views: %d corners visible, the extractor alone %d, calibrate-hand-eye %d\n", visible,
-              plain, hand_eye);
+  std::printf("franka_d435 PCC views: %d corners visible, the extractor alone %d, calibrate-hand-eye %d from the "
+              "true pose, %d from one at least %.1f px off\n",
+              visible, plain, from_truth, from_off, nearest_offset_px);
+  EXPECT_GT(nearest_offset_px, detect::CornerOptions{}.search_radius_px);
   EXPECT_LT(plain, 0.9 * visible);
-  EXPECT_GE(hand_eye, 0.95 * visible);
-  EXPECT_LE(hand_eye, visible);
+  EXPECT_GE(from_truth, 0.95 * visible);
+  EXPECT_LE(from_truth, visible);
+  EXPECT_GE(from_off, 0.95 * visible);
+  EXPECT_LE(from_off, visible);
 }
 
 TEST(CalibCli, BadInputsGiveClearErrorsAndWriteNothing) {

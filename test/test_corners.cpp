@@ -687,6 +687,50 @@ TEST(Corners, AFingertipEdgeOverAPlateDiscReachesItsCorner) {
   EXPECT_EQ(invented, 0);
 }
 
+// Acquisition in a PCC view, told the plate: the fingertips lie on it, so the pose has three degrees
+// of freedom and three consistent corners fix it (four without the plate). On the Franka fingers a
+// dark disc under a corner often leaves fewer than four corner features to start from. From the
+// undisturbed mount's pose, on every scenario: 95 % of the visible corners or more, none invented,
+// each within 0.5 px.
+TEST(Corners, APccViewIsAcquiredFromThreeCornersOnThePlate) {
+  for (const std::string name : {"franka_d435", "paper", "baxter_c920"}) {
+    const Scenario s = load_scenario(std::string(SELFVIEW_SOURCE_DIR) + "/config/scenarios/" + name + ".yaml");
+    const SelfViewSimulator sim(s);
+    std::mt19937_64 rng(46);
+    int visible = 0, without = 0, with = 0, invented = 0;
+    double worst = 0.0;
+    const auto models = corner_models(s, s.mount.cam_from_gripper());
+    CornerOptions co;
+    co.gamma = s.imaging.gamma;
+    for (int i = 0; i < 16; ++i) {
+      const Shot shot = sim.random_pcc_shot(rng, sim.draw_disturbance(size_t(i) % s.cases.size(), rng));
+      const Frame f = sim.render(shot);
+      const ContactPlate plate{shot.cam_from_plate, s.plate.cols, s.plate.rows, s.plate.pitch_m,
+                               0.5 * s.plate.disc_diameter_m};
+      const auto a = acquire_corners(f.image, s.camera, models, s.mount.cam_from_gripper(), co);
+      const auto b = acquire_corners(f.image, s.camera, models, s.mount.cam_from_gripper(), co, &plate);
+      for (size_t k = 0; k < b.size(); ++k) {
+        const CornerTruth& t = f.truth.corners[k];
+        visible += t.visible;
+        without += a[k].visible && t.visible;
+        if (!b[k].visible) continue;
+        if (!t.visible) {
+          ++invented;
+          continue;
+        }
+        ++with;
+        worst = std::max(worst, (b[k].px - t.px).norm());
+      }
+    }
+    std::printf("%s PCC acquisition: %d visible, %d found without the plate, %d with it (worst %.3f px)\n",
+                name.c_str(), visible, without, with, worst);
+    EXPECT_EQ(invented, 0) << name;
+    EXPECT_GE(with, 0.95 * visible) << name;
+    EXPECT_GE(with, without) << name;
+    EXPECT_LT(worst, 0.5) << name;
+  }
+}
+
 TEST(Corners, OutOfViewCornersAreNotVisibleAndNothingIsInvented) {
   const SelfViewSimulator sim(paper());
   // A camera turned far to the left: the right fingertips leave the image.

@@ -16,6 +16,7 @@
 
 #include "corners_internal.h"
 #include "selfview/differential.h"
+#include "selfview/pcc.h"
 
 namespace selfview::detect {
 
@@ -520,7 +521,29 @@ std::vector<CornerObservation> extract_corners(const cv::Mat& gray, const Camera
   out.reserve(models.size());
   for (const CornerModel& m : models) out.push_back(observe(gray, cam, m, cam_from_gripper, options, plate));
   if (options.max_pose_residual_px > 0.0) gate_by_pose(cam, models, cam_from_gripper, options.max_pose_residual_px, &out);
-  return out;
+  if (!plate) return out;
+  // A PCC view: the fingertips lie on the plate, so two corners or more give the pose again (eqs 8-10).
+  // A corner the prediction was too far off for is looked for again from it: over a disc it shows no
+  // corner feature for the wider search to start from. The second search is kept if it finds more.
+  std::vector<Eigen::Vector3d> g;
+  std::vector<Eigen::Vector2d> px;
+  for (size_t i = 0; i < out.size(); ++i)
+    if (out[i].visible) {
+      g.push_back(models[i].in_gripper);
+      px.push_back(out[i].px);
+    }
+  if (g.size() < 2 || g.size() == out.size()) return out;
+  const PccResult pcc = solve_pcc(cam, plate_facing_away(plate->cam_from_plate), g, px);
+  if (!pcc.ok()) return out;
+  std::vector<CornerObservation> again;
+  again.reserve(models.size());
+  for (const CornerModel& m : models) again.push_back(observe(gray, cam, m, pcc.cam_from_gripper, options, plate));
+  if (options.max_pose_residual_px > 0.0)
+    gate_by_pose(cam, models, pcc.cam_from_gripper, options.max_pose_residual_px, &again);
+  const auto found = [](const std::vector<CornerObservation>& c) {
+    return std::count_if(c.begin(), c.end(), [](const CornerObservation& o) { return o.visible; });
+  };
+  return found(again) > found(out) ? again : out;
 }
 
 }  // namespace selfview::detect

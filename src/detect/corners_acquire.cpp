@@ -10,6 +10,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "selfview/differential.h"
+#include "selfview/pcc.h"
 
 namespace selfview::detect {
 
@@ -54,36 +55,51 @@ std::vector<CornerObservation> acquire_corners(const cv::Mat& gray, const Camera
     }
     picks[mi] = distinct;
   }
-  // The combination (one pick or none per corner, at least 4) that one camera
-  // pose explains best, within 1 px.
+  // The combination (one pick or none per corner) that one camera pose
+  // explains best, within 1 px: at least 4 corners for the pose's six degrees
+  // of freedom; on a plate (a PCC view) 3 for its three (eqs 8-10).
   std::vector<size_t> have;
   for (size_t mi = 0; mi < models.size(); ++mi)
     if (!picks[mi].empty()) have.push_back(mi);
   std::optional<Eigen::Isometry3d> pose;
   double best_rms = 1.0;
   size_t best_n = 0;
-  if (have.size() >= 4) {
+  const size_t min_n = plate ? 3 : 4;
+  const Eigen::Isometry3d cam_from_plate = plate ? plate_facing_away(plate->cam_from_plate) : nominal;
+  if (have.size() >= min_n) {
     std::vector<size_t> choice(have.size(), 0);  // 0 = unused, k = pick k-1
     for (;;) {
       std::vector<Eigen::Vector3d> ref;
       std::vector<Eigen::Vector2d> obs;
       for (size_t i = 0; i < have.size(); ++i) {
         if (choice[i] == 0) continue;
-        ref.push_back(nominal * models[have[i]].in_gripper);
+        ref.push_back(plate ? models[have[i]].in_gripper : nominal * models[have[i]].in_gripper);
         obs.push_back(picks[have[i]][choice[i] - 1].px);
       }
-      if (ref.size() >= 4 && ref.size() >= best_n) {
-        const MotionEstimate e = refine_motion(cam, ref, obs);
-        if (e.ok() && (ref.size() > best_n || e.residual_rms_px < best_rms) && e.residual_rms_px < 1.0) {
-          double worst = 0.0;
+      if (ref.size() >= min_n && ref.size() >= best_n) {
+        // cam_from_ref: the nominal pose corrected (eq 17 start), or the PCC's cam_from_gripper.
+        std::optional<Eigen::Isometry3d> cam_from_ref;
+        double fit_rms = 0.0;  // the solver's own rms where it has one (refine_motion)
+        if (plate) {
+          const PccResult r = solve_pcc(cam, cam_from_plate, ref, obs);
+          if (r.ok()) cam_from_ref = r.cam_from_gripper;
+        } else {
+          const MotionEstimate e = refine_motion(cam, ref, obs);
+          if (e.ok()) cam_from_ref = e.cam_new_from_cam, fit_rms = e.residual_rms_px;
+        }
+        if (cam_from_ref) {
+          double worst = 0.0, ss = 0.0;
           for (size_t i = 0; i < ref.size(); ++i) {
-            const auto px = project(cam, e.cam_new_from_cam * ref[i]);
-            worst = std::max(worst, px ? (*px - obs[i]).norm() : 1e9);
+            const auto px = project(cam, *cam_from_ref * ref[i]);
+            const double err = px ? (*px - obs[i]).norm() : 1e9;
+            worst = std::max(worst, err);
+            ss += err * err;
           }
-          if (worst <= 1.0) {
+          const double rms = plate ? std::sqrt(ss / double(ref.size())) : fit_rms;
+          if (worst <= 1.0 && (ref.size() > best_n || rms < best_rms)) {
             best_n = ref.size();
-            best_rms = e.residual_rms_px;
-            pose = e.cam_new_from_cam * nominal;
+            best_rms = rms;
+            pose = plate ? *cam_from_ref : *cam_from_ref * nominal;
           }
         }
       }
@@ -97,7 +113,7 @@ std::vector<CornerObservation> acquire_corners(const cv::Mat& gray, const Camera
     for (const CornerModel& m : models) {
       CornerObservation o;
       o.name = m.name;
-      o.reason = "acquisition: no consistent set of at least 4 fingertip corners";
+      o.reason = "acquisition: no consistent set of at least " + std::to_string(min_n) + " fingertip corners";
       none.push_back(o);
     }
     return none;

@@ -93,6 +93,12 @@ std::vector<CornerModel> corner_models(const std::vector<GripperPoint>& gripper_
 /// extrapolation. Only where the stretch lies over a disc's image and is
 /// dark on both sides of the edge: a corner hidden by anything brighter is
 /// still refused.
+///
+/// The fingertips lie on the plate, so their pose there has three degrees of
+/// freedom (eqs 8-10): given the plate, extract_corners solves it from the
+/// corners it found and, if any are missing, looks for them again from that
+/// pose (a corner over a disc shows no corner feature for the wider search to
+/// start from); acquire_corners needs three consistent corners, not four.
 struct ContactPlate {
   Eigen::Isometry3d cam_from_plate = Eigen::Isometry3d::Identity();
   int cols = 0, rows = 0;
@@ -264,7 +270,9 @@ std::vector<CornerObservation> extract_corners(const cv::Mat& gray, const Camera
 /// Acquisition: the fingertip corners anywhere in the image, using only the
 /// edge directions of the nominal view (not its positions): every image
 /// corner candidate is tried as each model corner; the best are kept when a
-/// single camera pose explains them (iterated update, eq 17 start).
+/// single camera pose explains them (iterated update, eq 17 start: at least
+/// four corners), or in a PCC view, given the plate, a single pose on it
+/// (eqs 8-10: at least three).
 std::vector<CornerObservation> acquire_corners(const cv::Mat& gray, const CameraModel& cam,
                                                const std::vector<CornerModel>& models,
                                                const Eigen::Isometry3d& nominal_cam_from_gripper,
