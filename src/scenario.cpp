@@ -247,6 +247,11 @@ Scenario load_scenario(const std::string& path) {
         c["finger_shininess"].fail("must be in [1, 10000], got " + std::to_string(d.finger_shininess));
     }
     albedo("table_albedo", &d.table_albedo);
+    if (c.has("table_texture")) {
+      d.table_texture = c["table_texture"].number();
+      if (!(d.table_texture >= 0.0 && d.table_texture <= 3.0))
+        c["table_texture"].fail("must be in [0, 3] (times the default contrast), got " + std::to_string(d.table_texture));
+    }
     albedo("object_albedo", &d.object_albedo);
     albedo("ambient", &d.ambient);
     if (c.has("plate_margin_m")) d.plate_margin_m = c["plate_margin_m"].non_negative();

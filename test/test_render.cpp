@@ -427,6 +427,22 @@ TEST(Render, NoiseStatisticsMatchTheConfiguration) {
   EXPECT_NEAR((corner - im.offset_grey) / (centre - im.offset_grey), 0.85, 0.01);
 }
 
+// The table top's texture contrast (scene.table_texture): 0 renders a plain table, and any other
+// value scales the same pattern's deviation from 1, so a row can tell the texture's share of an error.
+TEST(Render, TheTableTexturesContrastScalesOnePattern) {
+  const auto base = make_table_texture(9, 64), plain = make_table_texture(9, 64, 0.0),
+             strong = make_table_texture(9, 64, 2.0);
+  double spread = 0.0;
+  for (size_t i = 0; i < base->values.size(); ++i) {
+    EXPECT_FLOAT_EQ(plain->values[i], 1.0f);
+    EXPECT_NEAR(strong->values[i] - 1.0f, 2.0f * (base->values[i] - 1.0f), 1e-5f);
+    spread = std::max(spread, std::abs(double(base->values[i]) - 1.0));
+  }
+  EXPECT_GT(spread, 0.1);  // the default is a texture
+  EXPECT_THROW(make_table_texture(9, 64, -0.5), std::invalid_argument);
+  EXPECT_THROW(make_table_texture(9, 64, 3.5), std::invalid_argument);
+}
+
 TEST(Render, SameSeedSameBytesOtherSeedOtherBytes) {
   const SelfViewSimulator sim(paper());
   std::mt19937_64 a(9), b(9), c(10);

@@ -156,8 +156,9 @@ TEST(Scenario, HarshImagingKeysAreReadAndCheckedNamingTheKey) {
   EXPECT_EQ(s.imaging.jpeg_quality, 75);
   const std::string print = variant("  object_albedo: 0.25\n",
                                     "  object_albedo: 0.25\n  ink_bleed: -0.03\n  plate_marks: both\n"
-                                    "  plate_bend_m: 0.001\n");
+                                    "  plate_bend_m: 0.001\n  table_texture: 0.0\n");
   const Scenario p = load_scenario(print);
+  EXPECT_DOUBLE_EQ(p.scene.table_texture, 0.0);
   EXPECT_DOUBLE_EQ(p.scene.ink_bleed, -0.03);
   EXPECT_EQ(p.scene.plate_marks, "both");
   EXPECT_DOUBLE_EQ(p.scene.plate_bend_m, 0.001);
@@ -177,6 +178,7 @@ TEST(Scenario, HarshImagingKeysAreReadAndCheckedNamingTheKey) {
            {"  object_albedo: 0.25\n  ink_bleed: 0.2\n", "'scene.ink_bleed'"},
            {"  object_albedo: 0.25\n  plate_marks: words\n", "'scene.plate_marks'"},
            {"  object_albedo: 0.25\n  plate_bend_m: 0.01\n", "'scene.plate_bend_m'"},
+           {"  object_albedo: 0.25\n  table_texture: -1\n", "'scene.table_texture'"},
            {"  object_albedo: 0.25\n  finger_specular: 1.5\n", "'scene.finger_specular'"},
            {"  object_albedo: 0.25\n  finger_shininess: 0.5\n", "'scene.finger_shininess'"}}) {
     const std::string e = error_of(variant("  object_albedo: 0.25\n", text));

@@ -102,6 +102,9 @@ struct SceneSettings {
   double finger_specular = 0.0;        ///< peak radiance of the fingers' Blinn-Phong highlight, [0, 1]
   double finger_shininess = 40.0;      ///< its exponent, [1, 10000]: larger, a smaller, sharper highlight
   double table_albedo = 0.75;
+  /// The table top's texture contrast, times the default's (value noise of
+  /// about +-0.3 and a faint grain about the albedo); 0: a plain table, <= 3.
+  double table_texture = 1.0;
   double plate_table_gap_m = 0.030;    ///< the foam block under the plate (PCC image)
   double table_distance_m = 0.080;     ///< table beyond the fingertips (on-line frames)
   Eigen::Vector3d to_light_in_cam = Eigen::Vector3d(0.25, 0.50, -0.83);

@@ -390,6 +390,15 @@ CornerEvaluation evaluate_corners(const Scenario& s, const CornerEvaluationOptio
       ev.rows.push_back(run(v, "on-line, a corner occluded", true, Prediction::kTrue, n, o.seed + 4));
     }
   }
+  {
+    // A control, not a harsh effect: the on-line frames of the first row with a plain table behind
+    // the fingers (scene.table_texture 0). The bound takes the texture as known; an edge's step fit
+    // does not, and a texture gradient within its window moves the edge. The two rows' difference
+    // is the texture's share of the error.
+    Scenario v = s;
+    v.scene.table_texture = 0.0;
+    ev.rows.push_back(run(v, "on-line, true pose, plain table", true, Prediction::kTrue, n, o.seed));
+  }
   return ev;
 }
 

@@ -11,9 +11,11 @@
 
 namespace selfview::sim {
 
-std::shared_ptr<const Texture> make_table_texture(std::uint64_t seed, int size) {
+std::shared_ptr<const Texture> make_table_texture(std::uint64_t seed, int size, double contrast) {
   if (size < 64 || (size & (size - 1)) != 0)
     throw std::invalid_argument("texture: size must be a power of two >= 64, got " + std::to_string(size));
+  if (!(contrast >= 0.0 && contrast <= 3.0))
+    throw std::invalid_argument("texture: contrast must be in [0, 3], got " + std::to_string(contrast));
   auto tex = std::make_shared<Texture>();
   tex->size = size;
   tex->values.assign(size_t(size) * size_t(size), 1.0f);
@@ -48,6 +50,8 @@ std::shared_ptr<const Texture> make_table_texture(std::uint64_t seed, int size) 
     for (int x = 0; x < size; ++x)
       tex->values[size_t(y) * size + x] +=
           0.025f * std::sin(2.0f * 3.14159265f * (24.0f * y / size) + 3.0f * tex->values[size_t(y) * size + x] + phase);
+  if (contrast != 1.0)
+    for (float& v : tex->values) v = float(1.0 + contrast * (v - 1.0));
   return tex;
 }
 

@@ -29,7 +29,7 @@ SelfViewSimulator::SelfViewSimulator(const Scenario& scenario, RenderOptions opt
         im.psf_sigma_px = 0.0;  // applied by the renderer
         return im;
       }()),
-      table_texture_(make_table_texture(scenario.seed ^ 0x7ab1eULL)) {}
+      table_texture_(make_table_texture(scenario.seed ^ 0x7ab1eULL, 512, scenario.scene.table_texture)) {}
 
 Eigen::Vector3d SelfViewSimulator::plate_centre() const {
   const Plate& p = scenario_.plate;

@@ -37,8 +37,9 @@ struct Texture {
 };
 
 /// A table-top texture: a few octaves of value noise with a faint grain,
-/// values in about [0.7, 1.3]. Deterministic for a seed.
-std::shared_ptr<const Texture> make_table_texture(std::uint64_t seed, int size = 512);
+/// values in about [0.7, 1.3] (1 +- contrast x 0.3; contrast 0: all 1).
+/// Deterministic for a seed.
+std::shared_ptr<const Texture> make_table_texture(std::uint64_t seed, int size = 512, double contrast = 1.0);
 
 /// A material on a plane, in the plane's own x-y coordinates (metres).
 struct PlaneMaterial {
