@@ -209,6 +209,34 @@ TEST(Iterated, ScatterMatchesTheCramerRaoBound) {
   EXPECT_FALSE(crlb_tcp_covariance(paper_camera(), truth, {g[0], g[1]}, sigma));
 }
 
+// The bound for a covariance per point: with sigma^2 I for each it is the isotropic bound; a
+// noisier point raises it, and scaling every covariance by k^2 scales it by k^2.
+TEST(Crlb, PerPointCovariancesGeneraliseTheIsotropicBound) {
+  const auto g = paper_gripper_points();
+  const std::vector<Eigen::Vector3d> four(g.begin(), g.begin() + 4);
+  const Eigen::Isometry3d T = paper_cam_from_gripper();
+  const double sigma = 0.05;
+  const auto iso = crlb_tcp_covariance(paper_camera(), T, four, sigma);
+  std::vector<Eigen::Matrix2d> covs(4, sigma * sigma * Eigen::Matrix2d::Identity());
+  const auto per = crlb_tcp_covariance(paper_camera(), T, four, covs);
+  ASSERT_TRUE(iso && per);
+  EXPECT_LT((*per - *iso).norm(), 1e-9 * iso->norm());
+  std::vector<Eigen::Matrix2d> scaled = covs;
+  for (auto& c : scaled) c *= 9.0;
+  EXPECT_LT((*crlb_tcp_covariance(paper_camera(), T, four, scaled) - 9.0 * *iso).norm(), 1e-9 * iso->norm());
+  std::vector<Eigen::Matrix2d> one_noisy = covs;
+  one_noisy[2] << 4.0 * sigma * sigma, 0.3 * sigma * sigma, 0.3 * sigma * sigma, 2.0 * sigma * sigma;
+  const auto noisier = crlb_tcp_covariance(paper_camera(), T, four, one_noisy);
+  ASSERT_TRUE(noisier);
+  EXPECT_GT(noisier->trace(), iso->trace());
+  // Still at most what that point alone at its worst (4 sigma^2 on every point) would give.
+  EXPECT_LT(noisier->trace(), 4.0 * iso->trace());
+  std::vector<Eigen::Matrix2d> singular = covs;
+  singular[1].setZero();
+  EXPECT_FALSE(crlb_tcp_covariance(paper_camera(), T, four, singular));
+  EXPECT_FALSE(crlb_tcp_covariance(paper_camera(), T, four, std::vector<Eigen::Matrix2d>(3, covs[0])));
+}
+
 namespace {
 /// A vertical finger edge (default: the left inner front corner's, up the
 /// finger: -z in the gripper frame) in the base camera frame, and its image

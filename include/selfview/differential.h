@@ -581,4 +581,32 @@ inline std::optional<Eigen::Matrix3d> crlb_tcp_covariance(const CameraModel& cam
   return point_covariance(sigma_px * sigma_px * Ninv, cam_from_gripper.translation());
 }
 
+/// The same for independent Gaussian noise of a 2x2 covariance per point
+/// (pixel^2, distorted image): the Fisher information sum_i J_i^T C_i^-1 J_i.
+/// With C_i = sigma^2 I for every point it is the isotropic bound above.
+/// nullopt also when the sizes differ or a covariance is not positive definite.
+inline std::optional<Eigen::Matrix3d> crlb_tcp_covariance(const CameraModel& cam,
+                                                          const Eigen::Isometry3d& cam_from_gripper,
+                                                          const std::vector<Eigen::Vector3d>& gripper_points,
+                                                          const std::vector<Eigen::Matrix2d>& covariances_px2) {
+  if (gripper_points.size() < 3 || covariances_px2.size() != gripper_points.size()) return std::nullopt;
+  std::vector<Eigen::Vector3d> pc;
+  pc.reserve(gripper_points.size());
+  for (const auto& g : gripper_points) pc.push_back(cam_from_gripper * g);
+  if (detail::collinear(pc, 1e-9)) return std::nullopt;
+  const auto J = motion_jacobian(cam, Eigen::Isometry3d::Identity(), pc);
+  if (!J) return std::nullopt;
+  Matrix6d F = Matrix6d::Zero();
+  for (size_t i = 0; i < pc.size(); ++i) {
+    const Eigen::Matrix2d& C = covariances_px2[i];
+    if (!(C(0, 0) > 0.0 && C.determinant() > 0.0) || !C.allFinite()) return std::nullopt;
+    const Eigen::Matrix<double, 2, 6> Ji = J->middleRows<2>(Eigen::Index(2 * i));
+    F += Ji.transpose() * C.inverse() * Ji;
+  }
+  Matrix6d Finv;
+  Vector6d unused;
+  if (!(detail::solve_equilibrated(F, Vector6d::Zero(), &unused, &Finv) > 1e-14)) return std::nullopt;
+  return point_covariance(Finv, cam_from_gripper.translation());
+}
+
 }  // namespace selfview

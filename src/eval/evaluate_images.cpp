@@ -25,26 +25,6 @@ double expected_max_abs_normal(int n) {
 
 namespace {
 
-/// The CRLB of the TCP (camera frame) for independent corner noise with
-/// standard deviations (su, sv) along the image axes: the Fisher information
-/// J^T W J with W = diag(1/su^2, 1/sv^2) per corner (crlb_tcp_covariance in
-/// differential.h is the isotropic case).
-std::optional<Eigen::Matrix3d> crlb_tcp_anisotropic(const CameraModel& cam, const Eigen::Isometry3d& T,
-                                                    const std::vector<Eigen::Vector3d>& g, double su, double sv) {
-  if (g.size() < 3 || !(su > 0.0) || !(sv > 0.0)) return std::nullopt;
-  std::vector<Eigen::Vector3d> pc;
-  for (const auto& p : g) pc.push_back(T * p);
-  const auto J = motion_jacobian(cam, Eigen::Isometry3d::Identity(), pc);
-  if (!J) return std::nullopt;
-  Eigen::VectorXd w(J->rows());
-  for (Eigen::Index i = 0; i < w.size(); i += 2) w(i) = 1.0 / (su * su), w(i + 1) = 1.0 / (sv * sv);
-  const Matrix6d F = J->transpose() * w.asDiagonal() * *J;
-  Matrix6d Finv;
-  Vector6d unused;
-  if (!(detail::solve_equilibrated(F, Vector6d::Zero(), &unused, &Finv) > 1e-14)) return std::nullopt;
-  return point_covariance(Finv, T.translation());
-}
-
 struct ImageMethod {
   std::string name, point_set;
   std::vector<int> points;
@@ -173,6 +153,9 @@ ImageEvaluation evaluate_images(const Scenario& scenario, const ImageEvaluationO
     double sq = 0.0;
     Eigen::Vector2d sq_uv = Eigen::Vector2d::Zero();
     int found = 0, visible = 0;
+    // Each corner's error second moment (its noise and its bias) and count.
+    std::vector<Eigen::Matrix2d> corner_m2(s.gripper_points.size(), Eigen::Matrix2d::Zero());
+    std::vector<int> corner_n(s.gripper_points.size(), 0);
     for (int t = 0; t < cr.trials; ++t) {
       const sim::Disturbance d = sim.draw_disturbance(ci, rng, opt.disturbance_scale);
       Trial tr;
@@ -190,8 +173,11 @@ ImageEvaluation evaluate_images(const Scenario& scenario, const ImageEvaluationO
         for (size_t i = 0; i < obs.size(); ++i) {
           visible += f.truth.corners[i].visible;
           if (obs[i].visible && f.truth.corners[i].visible) {
-            sq += (obs[i].px - f.truth.corners[i].px).squaredNorm();
-            sq_uv += (obs[i].px - f.truth.corners[i].px).cwiseAbs2();
+            const Eigen::Vector2d e = obs[i].px - f.truth.corners[i].px;
+            sq += e.squaredNorm();
+            sq_uv += e.cwiseAbs2();
+            corner_m2[i] += e * e.transpose();
+            ++corner_n[i];
             ++found;
           }
         }
@@ -237,17 +223,25 @@ ImageEvaluation evaluate_images(const Scenario& scenario, const ImageEvaluationO
     ev.corners_visible.push_back(visible);
     sigma_all += sq;
     sigma_n += found;
-    // CRLB per point set for the measured corner noise, trial-averaged.
+    // CRLB per point set for the measured corner noise, trial-averaged: each corner with the
+    // second moment of its own errors (a back corner can be twice as noisy as a front one; pooled
+    // over all the corners, a set of the noisier ones would get too low a bound). A corner found
+    // fewer than 8 times takes the pooled per-axis noise.
+    std::vector<Eigen::Matrix2d> corner_cov(corner_m2.size());
+    for (size_t i = 0; i < corner_m2.size(); ++i)
+      corner_cov[i] = corner_n[i] >= 8 ? Eigen::Matrix2d(corner_m2[i] / double(corner_n[i]))
+                                       : Eigen::Matrix2d(sigma_uv.cwiseAbs2().asDiagonal());
     for (const auto& set : ev.truth.point_set_order) {
       std::vector<int> idx;
       for (const auto& m : methods)
         if (m.point_set == set) idx = m.points;
       std::vector<Eigen::Vector3d> pts;
-      for (int i : idx) pts.push_back(gripper[size_t(i)]);
+      std::vector<Eigen::Matrix2d> covs;
+      for (int i : idx) pts.push_back(gripper[size_t(i)]), covs.push_back(corner_cov[size_t(i)]);
       Eigen::Vector3d var = Eigen::Vector3d::Zero();
       int n = 0;
       for (const auto& tr : trials) {
-        const auto cov = crlb_tcp_anisotropic(s.camera, tr.truth, pts, sigma_uv.x(), sigma_uv.y());
+        const auto cov = crlb_tcp_covariance(s.camera, tr.truth, pts, covs);
         if (cov) var += cov->diagonal(), ++n;
       }
       if (n) cr.crlb_m[set] = crp.crlb_m[set] = (var / n).cwiseSqrt();
