@@ -239,7 +239,6 @@ std::vector<Peak> scan_runs(const cv::Mat& img, const CameraModel& cam, const Ei
     // Two maxima with no valley between them below kSamePeakValley of the lower are the top of one
     // step's gradient: a defocused edge's is flat-topped, and noise ripples it into several maxima.
     const auto same_peak = [&](int a, int b) {
-      if (std::abs(a - b) * cn > 1.5 * blur_scale) return false;
       const float floor_v = float(kSamePeakValley) * std::min(grad[size_t(a)], grad[size_t(b)]);
       for (int k = std::min(a, b) + 1; k < std::max(a, b); ++k)
         if (grad[size_t(k)] < floor_v) return false;
