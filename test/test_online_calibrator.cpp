@@ -444,7 +444,10 @@ TEST(OnlineCalibratorImages, CornersNoisierThanItsNoiseAreNotUsed) {
               used[0], kept_noisy[0], used[1], kept_noisy[1]);
   EXPECT_EQ(kept_noisy[0], 0);
   EXPECT_GT(kept_noisy[1], 0);
-  EXPECT_EQ(used[1], used[0] + kept_noisy[1]);
+  // The looser limit uses more corners, though not always exactly the noisy ones more: a corner
+  // refused at 0.16 px std may be found by the wider search at 0.149 px, and the pose gate then
+  // judges another set of corners.
+  EXPECT_GT(used[1], used[0]);
   OnlineOptions bad;
   bad.max_corner_std_sigmas = 0.0;
   EXPECT_THROW(bad.validate(), std::invalid_argument);
