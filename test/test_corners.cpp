@@ -1156,3 +1156,43 @@ TEST(Corners, EdgeLinesAreUnbiasedOnAPlainBackground) {
     EXPECT_LT(worst_mean[1], 0.01) << name;
   }
 }
+
+// Under defocus most of a corner's error repeats from frame to frame. Part of it is the table behind
+// the fingers: blurred by 2 px, its texture moves the edges more. The same seeded on-line frames of
+// three scenarios with the table plain (scene.table_texture 0): the rms falls on each; how much of
+// the largest per-corner mean error goes with the texture depends on the scenario (printed).
+TEST(Corners, TheTablesTextureIsPartOfTheErrorUnderDefocus) {
+  for (const std::string name : {"franka_d435", "baxter_c920", "paper"}) {
+    double worst_mean[2] = {0.0, 0.0}, rms[2] = {0.0, 0.0};
+    for (const bool plain : {false, true}) {
+      Scenario s = load_scenario(std::string(SELFVIEW_SOURCE_DIR) + "/config/scenarios/" + name + ".yaml");
+      s.imaging.psf_sigma_px = 2.0;
+      if (plain) s.scene.table_texture = 0.0;
+      const SelfViewSimulator sim(s);
+      std::mt19937_64 rng(71);
+      CornerOptions co;
+      co.gamma = s.imaging.gamma;
+      std::vector<Eigen::Vector2d> sum(s.gripper_points.size(), Eigen::Vector2d::Zero());
+      std::vector<int> n(s.gripper_points.size(), 0);
+      Errors e;
+      for (int i = 0; i < 16; ++i) {
+        const std::uint64_t shot_seed = rng();
+        const Shot shot = sim.online_shot(shot_seed, sim.draw_disturbance(size_t(i) % s.cases.size(), rng));
+        const Frame f = sim.render(shot);
+        const auto obs =
+            extract_corners(f.image, s.camera, corner_models(s, shot.cam_from_gripper), shot.cam_from_gripper, co);
+        for (size_t k = 0; k < obs.size(); ++k) {
+          e.add(obs[k], f.truth.corners[k]);
+          if (obs[k].visible && f.truth.corners[k].visible) sum[k] += obs[k].px - f.truth.corners[k].px, ++n[k];
+        }
+      }
+      for (size_t k = 0; k < sum.size(); ++k)
+        if (n[k] >= 8) worst_mean[plain] = std::max(worst_mean[plain], (sum[k] / n[k]).norm());
+      rms[plain] = e.rms();
+    }
+    std::printf("%s, PSF 2 px: largest mean corner error %.3f px with the textured table, %.3f px with a plain one; "
+                "rms %.3f and %.3f px\n",
+                name.c_str(), worst_mean[0], worst_mean[1], rms[0], rms[1]);
+    EXPECT_LT(rms[1], rms[0]) << name;
+  }
+}

@@ -48,6 +48,7 @@ scene:                      # what the synthetic camera sees besides the gripper
   plate_margin_m: 0.008
   finger_albedo: 0.70
   table_albedo: 0.75
+  table_texture: 1.0
   plate_table_gap_m: 0.030  # the foam block under the plate
   table_distance_m: 0.080   # table beyond the fingertips in on-line frames
   to_light_in_cam: [0.25, 0.50, -0.83]
