@@ -49,6 +49,28 @@ struct Errors {
   double rms() const { return n ? std::sqrt(sq / n) : 0.0; }
 };
 
+/// `n` seeded on-line frames of s and the corners extracted in each from the true pose (told the
+/// camera's gamma).
+struct ObservedFrame {
+  Frame frame;
+  std::vector<CornerObservation> obs;
+};
+std::vector<ObservedFrame> observe_online_frames(const Scenario& s, int n, std::uint64_t seed) {
+  const SelfViewSimulator sim(s);
+  std::mt19937_64 rng(seed);
+  CornerOptions co;
+  co.gamma = s.imaging.gamma;
+  std::vector<ObservedFrame> out;
+  for (int i = 0; i < n; ++i) {
+    const std::uint64_t shot_seed = rng();  // before the disturbance's draws, on any compiler
+    const Shot shot = sim.online_shot(shot_seed, sim.draw_disturbance(size_t(i) % s.cases.size(), rng));
+    ObservedFrame o{sim.render(shot), {}};
+    o.obs = extract_corners(o.frame.image, s.camera, corner_models(s, shot.cam_from_gripper), shot.cam_from_gripper, co);
+    out.push_back(std::move(o));
+  }
+  return out;
+}
+
 /// Corners of `frames` seeded frames of one kind, predicted from the true pose
 /// or from the undisturbed mount (stale: off by up to ~40 px after table2's drift).
 Errors measure(bool online, bool stale, int frames, std::uint64_t seed) {
@@ -307,23 +329,13 @@ TEST(Corners, ADefocusedCameraKeepsItsCorners) {
     for (double psf : {1.5, 2.0}) {
       Scenario s = load_scenario(std::string(SELFVIEW_SOURCE_DIR) + "/config/scenarios/" + name + ".yaml");
       s.imaging.psf_sigma_px = psf;
-      const SelfViewSimulator sim(s);
-      std::mt19937_64 rng(31);
       Errors e;
       int visible = 0;
-      CornerOptions co;
-      co.gamma = s.imaging.gamma;
-      for (int i = 0; i < 10; ++i) {
-        const std::uint64_t shot_seed = rng();  // before the disturbance's draws, on any compiler
-        const Shot shot = sim.online_shot(shot_seed, sim.draw_disturbance(size_t(i) % s.cases.size(), rng));
-        const Frame f = sim.render(shot);
-        const auto obs =
-            extract_corners(f.image, s.camera, corner_models(s, shot.cam_from_gripper), shot.cam_from_gripper, co);
-        for (size_t k = 0; k < obs.size(); ++k) {
-          e.add(obs[k], f.truth.corners[k]);
-          visible += f.truth.corners[k].visible;
+      for (const ObservedFrame& o : observe_online_frames(s, 10, 31))
+        for (size_t k = 0; k < o.obs.size(); ++k) {
+          e.add(o.obs[k], o.frame.truth.corners[k]);
+          visible += o.frame.truth.corners[k].visible;
         }
-      }
       std::printf("%s, PSF %.1f px: %d of %d corners, rms %.3f px, worst %.3f px, %d invented\n", name.c_str(), psf,
                   e.n, visible, e.rms(), e.worst, e.false_visible);
       EXPECT_EQ(e.false_visible, 0) << name;
@@ -1168,24 +1180,15 @@ TEST(Corners, TheTablesTextureIsPartOfTheErrorUnderDefocus) {
       Scenario s = load_scenario(std::string(SELFVIEW_SOURCE_DIR) + "/config/scenarios/" + name + ".yaml");
       s.imaging.psf_sigma_px = 2.0;
       if (plain) s.scene.table_texture = 0.0;
-      const SelfViewSimulator sim(s);
-      std::mt19937_64 rng(71);
-      CornerOptions co;
-      co.gamma = s.imaging.gamma;
       std::vector<Eigen::Vector2d> sum(s.gripper_points.size(), Eigen::Vector2d::Zero());
       std::vector<int> n(s.gripper_points.size(), 0);
       Errors e;
-      for (int i = 0; i < 16; ++i) {
-        const std::uint64_t shot_seed = rng();
-        const Shot shot = sim.online_shot(shot_seed, sim.draw_disturbance(size_t(i) % s.cases.size(), rng));
-        const Frame f = sim.render(shot);
-        const auto obs =
-            extract_corners(f.image, s.camera, corner_models(s, shot.cam_from_gripper), shot.cam_from_gripper, co);
-        for (size_t k = 0; k < obs.size(); ++k) {
-          e.add(obs[k], f.truth.corners[k]);
-          if (obs[k].visible && f.truth.corners[k].visible) sum[k] += obs[k].px - f.truth.corners[k].px, ++n[k];
+      for (const ObservedFrame& o : observe_online_frames(s, 16, 71))
+        for (size_t k = 0; k < o.obs.size(); ++k) {
+          const CornerTruth& t = o.frame.truth.corners[k];
+          e.add(o.obs[k], t);
+          if (o.obs[k].visible && t.visible) sum[k] += o.obs[k].px - t.px, ++n[k];
         }
-      }
       for (size_t k = 0; k < sum.size(); ++k)
         if (n[k] >= 8) worst_mean[plain] = std::max(worst_mean[plain], (sum[k] / n[k]).norm());
       rms[plain] = e.rms();

@@ -558,6 +558,22 @@ inline Eigen::Matrix3d point_covariance(const Matrix6d& cov_xi, const Eigen::Vec
   return G * cov_xi * G.transpose();
 }
 
+namespace detail {
+/// The stacked reprojection Jacobian (2n x 6) of the gripper points at
+/// cam_from_gripper, for the TCP bounds below. nullopt for fewer than 3
+/// points, collinear ones, or one that is not imageable.
+inline std::optional<Eigen::MatrixXd> tcp_bound_jacobian(const CameraModel& cam,
+                                                         const Eigen::Isometry3d& cam_from_gripper,
+                                                         const std::vector<Eigen::Vector3d>& gripper_points) {
+  if (gripper_points.size() < 3) return std::nullopt;
+  std::vector<Eigen::Vector3d> pc;
+  pc.reserve(gripper_points.size());
+  for (const auto& g : gripper_points) pc.push_back(cam_from_gripper * g);
+  if (collinear(pc, 1e-9)) return std::nullopt;
+  return motion_jacobian(cam, Eigen::Isometry3d::Identity(), pc);
+}
+}  // namespace detail
+
 /// Cramer-Rao lower bound on the covariance of the TCP position (the gripper
 /// origin) in the camera frame, for i.i.d. Gaussian pixel noise sigma_px on
 /// the distorted image of the gripper points, at the true cam_from_gripper.
@@ -567,12 +583,7 @@ inline std::optional<Eigen::Matrix3d> crlb_tcp_covariance(const CameraModel& cam
                                                           const Eigen::Isometry3d& cam_from_gripper,
                                                           const std::vector<Eigen::Vector3d>& gripper_points,
                                                           double sigma_px) {
-  if (gripper_points.size() < 3) return std::nullopt;
-  std::vector<Eigen::Vector3d> pc;
-  pc.reserve(gripper_points.size());
-  for (const auto& g : gripper_points) pc.push_back(cam_from_gripper * g);
-  if (detail::collinear(pc, 1e-9)) return std::nullopt;
-  const auto J = motion_jacobian(cam, Eigen::Isometry3d::Identity(), pc);
+  const auto J = detail::tcp_bound_jacobian(cam, cam_from_gripper, gripper_points);
   if (!J) return std::nullopt;
   Matrix6d Ninv;
   Vector6d unused;
@@ -589,15 +600,11 @@ inline std::optional<Eigen::Matrix3d> crlb_tcp_covariance(const CameraModel& cam
                                                           const Eigen::Isometry3d& cam_from_gripper,
                                                           const std::vector<Eigen::Vector3d>& gripper_points,
                                                           const std::vector<Eigen::Matrix2d>& covariances_px2) {
-  if (gripper_points.size() < 3 || covariances_px2.size() != gripper_points.size()) return std::nullopt;
-  std::vector<Eigen::Vector3d> pc;
-  pc.reserve(gripper_points.size());
-  for (const auto& g : gripper_points) pc.push_back(cam_from_gripper * g);
-  if (detail::collinear(pc, 1e-9)) return std::nullopt;
-  const auto J = motion_jacobian(cam, Eigen::Isometry3d::Identity(), pc);
+  if (covariances_px2.size() != gripper_points.size()) return std::nullopt;
+  const auto J = detail::tcp_bound_jacobian(cam, cam_from_gripper, gripper_points);
   if (!J) return std::nullopt;
   Matrix6d F = Matrix6d::Zero();
-  for (size_t i = 0; i < pc.size(); ++i) {
+  for (size_t i = 0; i < gripper_points.size(); ++i) {
     const Eigen::Matrix2d& C = covariances_px2[i];
     if (!(C(0, 0) > 0.0 && C.determinant() > 0.0) || !C.allFinite()) return std::nullopt;
     const Eigen::Matrix<double, 2, 6> Ji = J->middleRows<2>(Eigen::Index(2 * i));
