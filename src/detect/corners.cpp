@@ -517,10 +517,14 @@ std::vector<CornerObservation> extract_corners(const cv::Mat& gray, const Camera
                                                const Eigen::Isometry3d& cam_from_gripper,
                                                const CornerOptions& options, const ContactPlate* plate) {
   check_inputs(gray, options);
-  std::vector<CornerObservation> out;
-  out.reserve(models.size());
-  for (const CornerModel& m : models) out.push_back(observe(gray, cam, m, cam_from_gripper, options, plate));
-  if (options.max_pose_residual_px > 0.0) gate_by_pose(cam, models, cam_from_gripper, options.max_pose_residual_px, &out);
+  const auto extract_at = [&](const Eigen::Isometry3d& predicted) {
+    std::vector<CornerObservation> obs;
+    obs.reserve(models.size());
+    for (const CornerModel& m : models) obs.push_back(observe(gray, cam, m, predicted, options, plate));
+    if (options.max_pose_residual_px > 0.0) gate_by_pose(cam, models, predicted, options.max_pose_residual_px, &obs);
+    return obs;
+  };
+  std::vector<CornerObservation> out = extract_at(cam_from_gripper);
   if (!plate) return out;
   // A PCC view: the fingertips lie on the plate, so two corners or more give the pose again (eqs 8-10).
   // A corner the prediction was too far off for is looked for again from it: over a disc it shows no
@@ -535,11 +539,7 @@ std::vector<CornerObservation> extract_corners(const cv::Mat& gray, const Camera
   if (g.size() < 2 || g.size() == out.size()) return out;
   const PccResult pcc = solve_pcc(cam, plate_facing_away(plate->cam_from_plate), g, px);
   if (!pcc.ok()) return out;
-  std::vector<CornerObservation> again;
-  again.reserve(models.size());
-  for (const CornerModel& m : models) again.push_back(observe(gray, cam, m, pcc.cam_from_gripper, options, plate));
-  if (options.max_pose_residual_px > 0.0)
-    gate_by_pose(cam, models, pcc.cam_from_gripper, options.max_pose_residual_px, &again);
+  std::vector<CornerObservation> again = extract_at(pcc.cam_from_gripper);
   const auto found = [](const std::vector<CornerObservation>& c) {
     return std::count_if(c.begin(), c.end(), [](const CornerObservation& o) { return o.visible; });
   };
