@@ -84,6 +84,52 @@ TEST(Render, PccShotSatisfiesThePlaneCoincidenceConstraint) {
   EXPECT_GT(hidden_in_view, 4);
 }
 
+// DiscTruth::whole: the rim and its blurred step in view. A whole disc is visible, and its rim
+// stays two blur sigmas and half a pixel inside the image; on plate views (nothing in front of the
+// plate) a visible disc that is not whole has its rim within that reach of the border (times the
+// disc's aspect: the reach is taken along its shortest radius). Both kinds occur.
+TEST(Render, AWholeDiscHasItsRimsBlurInView) {
+  const Scenario& s = paper();
+  const SelfViewSimulator sim(s);
+  const CameraModel& cam = s.camera;
+  const double blur = std::sqrt(s.imaging.psf_sigma_px * s.imaging.psf_sigma_px + 1.0 / 12.0);
+  const double reach = 2.0 * blur + 0.5;
+  std::mt19937_64 rng(31);
+  int whole = 0, marginal = 0;
+  for (int k = 0; k < 12; ++k) {
+    const bool pcc = k % 2 == 1;
+    const Shot shot = pcc ? sim.random_pcc_shot(rng) : sim.random_plate_shot(rng);
+    const FrameTruth t = sim.truth(shot);
+    const Scene scene = sim.scene(shot);
+    const Plane& plate = scene.planes[0];
+    const double r = plate.material.disc_radius;
+    for (const DiscTruth& d : t.discs) {
+      if (d.whole) EXPECT_TRUE(d.visible);
+      if (!d.visible) continue;
+      double border = 1e9, r_min = 1e9, r_max = 0.0;
+      for (int a = 0; a < 64; ++a) {
+        const double th = 2.0 * M_PI * a / 64.0;
+        const auto q = project(cam, plate.surface_point(d.col * s.plate.pitch_m + r * std::cos(th),
+                                                        d.row * s.plate.pitch_m + r * std::sin(th)));
+        ASSERT_TRUE(q);
+        border = std::min({border, q->x() + 0.5, q->y() + 0.5, cam.width - 0.5 - q->x(), cam.height - 0.5 - q->y()});
+        r_min = std::min(r_min, (*q - d.px).norm());
+        r_max = std::max(r_max, (*q - d.px).norm());
+      }
+      if (d.whole) {
+        ++whole;
+        EXPECT_GE(border, reach - 1e-6) << "disc (" << d.col << ", " << d.row << ") px " << d.px.transpose() << " centre " << project(cam, plate.surface_point(d.col * s.plate.pitch_m, d.row * s.plate.pitch_m))->transpose() << " rmin " << r_min << " k " << k;
+      } else {
+        ++marginal;
+        if (!pcc) EXPECT_LE(border, reach * r_max / r_min + 0.5) << "disc (" << d.col << ", " << d.row << ")";
+      }
+    }
+  }
+  std::printf("[          ] %d discs whole in view, %d visible but not whole\n", whole, marginal);
+  EXPECT_GT(whole, 100);
+  EXPECT_GT(marginal, 0);
+}
+
 namespace {
 /// Per-row edge positions of a dark box edge (slanted 10 deg from the image
 /// vertical) in front of a bright plane, measured from the anti-aliased

@@ -223,6 +223,31 @@ FrameTruth SelfViewSimulator::truth(const Shot& shot) const {
         }
       }
   }
+  // Whether the rim's blurred step is in view too (DiscTruth::whole): kWhole
+  // points on the rim and as many beyond it by the blur's reach.
+  constexpr int kWhole = 64;
+  const size_t first_whole = points.size();
+  if (shot.has_plate) {
+    const Plane& plate = sc.planes[0];
+    const double r = plate.material.disc_radius;
+    const Imaging& im = scenario_.imaging;
+    const double blur_px = std::sqrt(im.psf_sigma_px * im.psf_sigma_px + (1.0 + im.motion_blur_px * im.motion_blur_px) / 12.0);
+    const double reach_px = 2.0 * blur_px + 0.5;
+    for (int row = 0; row < pl.rows; ++row)
+      for (int col = 0; col < pl.cols; ++col) {
+        const double x = col * pl.pitch_m, y = row * pl.pitch_m;
+        // The rim's scale in the image: the shorter of two radii's images (the foreshortened one).
+        const auto c = project(cam, plate.surface_point(x, y));
+        const auto a = project(cam, plate.surface_point(x + r, y)), b = project(cam, plate.surface_point(x, y + r));
+        const double r_px = c && a && b ? std::min((*a - *c).norm(), (*b - *c).norm()) : 0.0;
+        const double beyond = r_px > 0.0 ? r * (1.0 + reach_px / r_px) : 1e3;  // none: not whole
+        for (int k = 0; k < kWhole; ++k) {
+          const double t = 2.0 * M_PI * k / kWhole;
+          points.push_back(plate.surface_point(x + r * std::cos(t), y + r * std::sin(t)));
+          points.push_back(plate.surface_point(x + beyond * std::cos(t), y + beyond * std::sin(t)));
+        }
+      }
+  }
   const std::vector<bool> seen = visible(sc, points);
   const auto imaged = [&](size_t i, Eigen::Vector2d* px) {
     const auto p = project(cam, points[i]);
@@ -247,6 +272,9 @@ FrameTruth SelfViewSimulator::truth(const Shot& shot) const {
         bool ok = imaged(i, &d.px);
         for (int k = 1; ok && k <= kRim; ++k) ok = imaged(i + size_t(k), nullptr);
         d.visible = ok;
+        const size_t w0 = first_whole + size_t(2 * kWhole) * t.discs.size();
+        for (size_t k = 0; ok && k < size_t(2 * kWhole); ++k) ok = imaged(w0 + k, nullptr);
+        d.whole = ok;
         t.discs.push_back(d);
       }
   }

@@ -36,7 +36,14 @@ struct CornerTruth {
 struct DiscTruth {
   int col = 0, row = 0;
   Eigen::Vector2d px = Eigen::Vector2d::Zero();  ///< projected centre of the disc (not its ellipse's)
-  bool visible = false;                           ///< centre and whole rim in the image, unoccluded
+  bool visible = false;                           ///< centre and whole rim in the image, unoccluded (16 rim points)
+  /// Visible, and so is the rim's blurred step: 64 points round the rim and
+  /// 64 more beyond it by two blur sigmas and half a pixel (PSF, pixel and
+  /// motion together) are in the image and unoccluded. A disc that is
+  /// visible but not whole (its rim within its blur of the image border or
+  /// of a finger) may be measured or left out: the recall counts only the
+  /// whole discs, an invented detection is one of a disc not visible.
+  bool whole = false;
 };
 
 struct Disturbance {
