@@ -11,7 +11,9 @@
 #include <vector>
 
 #include <Eigen/Dense>
+#include <opencv2/core.hpp>
 
+#include "selfview/detect/plate.h"
 #include "selfview/eval/crb.h"
 
 namespace se = selfview::eval;
@@ -289,5 +291,73 @@ TEST(DiscCentreBound, MaximumLikelihoodScatterMeetsIt) {
     // The rim's curvature changes the information by O(sigma^2 / R^2), ~2 % at sigma 1.5.
     EXPECT_NEAR(rms / bound.rms_px, 1.0, 0.07) << "sigma " << sigma << ": ML rms " << rms << " px, bound "
                                                << bound.rms_px << " px";
+  }
+}
+
+// The plate detector's disc centres against the bound, on synthetic plates: a 4 x 4 lattice of
+// blurred discs (point samples of B - c Phi((R - r) / sigma), r from the disc's centre) with
+// Gaussian noise, found by detect_plate in pixels (no camera). Plain discs are measured on their
+// rim band (the interior and the board beyond taken as exact), so the centres' scatter is within
+// 1.45 times the circle's bound, for small and large discs and two blurs, and they are unbiased.
+// (A coverage centroid over the whole disc, which counts the interior's and the board's noise too,
+// reached 1.7-1.9 times the bound on the scenarios' plate views.)
+TEST(DiscCentreBound, ThePlateDetectorsCentresComeNearIt) {
+  struct Case {
+    double radius_px, sigma_px, noise_sd;
+  };
+  const Case cases[] = {{12.0, 0.8, 4.0}, {20.0, 0.8, 8.0}, {16.0, 1.2, 6.0}};
+  const double B = 200.0, c = 150.0, pitch_px = 64.0;
+  for (const Case& cs : cases) {
+    std::mt19937_64 rng(20261224);
+    std::normal_distribution<double> noise(0.0, cs.noise_sd);
+    std::uniform_real_distribution<double> phase(0.0, 1.0);
+    const double pitch_m = 0.01, diameter_m = 2.0 * cs.radius_px / pitch_px * pitch_m;
+    char spec[96];
+    std::snprintf(spec, sizeof spec, "circles:4x4:%.6g:%.6g", pitch_m, diameter_m);
+    const selfview::detect::PlatePattern pattern = selfview::detect::PlatePattern::parse(spec);
+    double sq = 0.0;
+    Eigen::Vector2d sum = Eigen::Vector2d::Zero();
+    int n = 0, images = 0;
+    for (int trial = 0; trial < 40; ++trial) {
+      const Eigen::Vector2d origin(48.0 + phase(rng), 48.0 + phase(rng));
+      cv::Mat img(int(4 * pitch_px + 32), int(4 * pitch_px + 32), CV_8U);
+      for (int v = 0; v < img.rows; ++v)
+        for (int u = 0; u < img.cols; ++u) {
+          // The nearest disc's centre.
+          const double i = std::clamp(std::round((u - origin.x()) / pitch_px), 0.0, 3.0);
+          const double j = std::clamp(std::round((v - origin.y()) / pitch_px), 0.0, 3.0);
+          const double r = (Eigen::Vector2d(u, v) - origin - pitch_px * Eigen::Vector2d(i, j)).norm();
+          const double g = B - c * Phi((cs.radius_px - r) / cs.sigma_px) + noise(rng);
+          img.at<std::uint8_t>(v, u) = cv::saturate_cast<std::uint8_t>(g);
+        }
+      const selfview::detect::PlateDetection d = selfview::detect::detect_plate(img, pattern);
+      ASSERT_TRUE(d.ok()) << *d.rejected;
+      ++images;
+      for (const selfview::detect::PlatePoint& p : d.points) {
+        // The true centre nearest the detection (the index frame is the detector's own).
+        const Eigen::Vector2d q = (p.px - origin) / pitch_px;
+        const Eigen::Vector2d t = origin + pitch_px * Eigen::Vector2d(std::round(q.x()), std::round(q.y()));
+        const Eigen::Vector2d e = p.px - t;
+        ASSERT_LT(e.norm(), 1.0);
+        sq += e.squaredNorm();
+        sum += e;
+        ++n;
+      }
+    }
+    ASSERT_GE(n, 15 * images);  // the discs are plain: all of them, or nearly
+    const double rms = std::sqrt(sq / n);
+    // Point samples of a Gaussian-blurred rim: J = 1 / (2 sqrt(pi) sigma); noise plus the 8-bit
+    // rounding's 1/12.
+    const double v = cs.noise_sd * cs.noise_sd + 1.0 / 12.0;
+    const double k = c * c / (2.0 * std::sqrt(M_PI) * cs.sigma_px) / v;
+    const se::PointBound bound = se::circle_centre_bound(cs.radius_px, k);
+    const Eigen::Vector2d mean = sum / n;
+    std::printf("[          ] R %.0f px, sigma %.1f px, noise %.0f: %d centres, rms %.4f px, bound %.4f px (%.2f x), "
+                "mean (%.4f, %.4f) px\n",
+                cs.radius_px, cs.sigma_px, cs.noise_sd, n, rms, bound.rms_px, rms / bound.rms_px, mean.x(), mean.y());
+    EXPECT_LE(rms / bound.rms_px, 1.45) << "R " << cs.radius_px << " sigma " << cs.sigma_px;
+    EXPECT_GE(rms / bound.rms_px, 0.9) << "R " << cs.radius_px << " sigma " << cs.sigma_px;
+    // Unbiased: the mean error is within three of its own standard errors (and a tenth of the bound).
+    EXPECT_LE(mean.norm(), 3.0 * rms / std::sqrt(double(n)) + 0.1 * bound.rms_px);
   }
 }

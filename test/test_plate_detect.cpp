@@ -57,7 +57,7 @@ struct Comparison {
   std::vector<double> error_px;  ///< per detected point, against its truth disc
   int wrong_index =
       0;  ///< detected points whose mapped index is not the nearest truth disc, or off the plate
-  int visible_missed = 0;  ///< visible truth discs not detected
+  int visible_missed = 0;  ///< truth discs whole in view (DiscTruth::whole) not detected
   int det = 0;             ///< det of the index symmetry (-1: detected frame mirrored against the truth's)
   double rms() const {
     double s = 0.0;
@@ -114,7 +114,7 @@ Comparison compare(const PlateDetection& d, const std::vector<DiscTruth>& truth,
         cmp.error_px.push_back((p.px - truth[k].px).norm());
         sse += cmp.error_px.back() * cmp.error_px.back();
       }
-      for (size_t k = 0; k < truth.size(); ++k) cmp.visible_missed += truth[k].visible && !found[k];
+      for (size_t k = 0; k < truth.size(); ++k) cmp.visible_missed += truth[k].whole && !found[k];
       if (sse < best_sse || best.error_px.empty()) best_sse = sse, best = cmp;
     }
   return best;
@@ -309,7 +309,7 @@ TEST(DetectPlate, PlateViewsHaveAccurateCentresAndAConsistentLattice) {
     EXPECT_EQ(c.det, 1) << "view " << k;  // the truth's frame is right-handed in the image, so is ours
     expect_normalised_frame(d);
     all.add(c);
-    for (const DiscTruth& t : f.truth.discs) visible += t.visible;
+    for (const DiscTruth& t : f.truth.discs) visible += t.whole;
     detected += d.points.size();
     missed += size_t(c.visible_missed);
     std::printf(
@@ -321,8 +321,8 @@ TEST(DetectPlate, PlateViewsHaveAccurateCentresAndAConsistentLattice) {
       detected, missed, visible, all.rms(), all.max);
   EXPECT_LE(all.rms(), 0.03);
   EXPECT_LE(all.max, 0.045);
-  // Only discs whose rim nearly touches the image border are given up.
-  EXPECT_LE(double(missed), 0.02 * double(visible));
+  // The target: at least 99 % of the discs whose rim is whole in view.
+  EXPECT_LE(double(missed), 0.01 * double(visible));
 }
 
 TEST(DetectPlate, PerspectiveBiasCorrectionMattersOnTiltedViews) {
@@ -391,7 +391,7 @@ TEST(DetectPlate, PccViewsWithOccludingFingersGiveAConsistentLattice) {
     expect_normalised_frame(d);
     all.add(c);
     int visible = 0;
-    for (const DiscTruth& t : f.truth.discs) visible += t.visible;
+    for (const DiscTruth& t : f.truth.discs) visible += t.whole;
     visible_all += visible;
     missed += c.visible_missed;
     for (const PlatePoint& p : d.points) {
@@ -410,8 +410,9 @@ TEST(DetectPlate, PccViewsWithOccludingFingersGiveAConsistentLattice) {
       all.n, missed, visible_all, all.rms(), all.max);
   EXPECT_LE(all.rms(), 0.03);
   EXPECT_LE(all.max, 0.045);
-  // Discs a few pixels from a finger edge are given up (the finger would bias them).
-  EXPECT_LE(double(missed), 0.08 * double(visible_all));
+  // A disc whose rim is whole in view is measured, a pixel or two from a finger's edge too (on its
+  // clean arcs): at least 99 % of them.
+  EXPECT_LE(double(missed), 0.01 * double(visible_all));
 }
 
 // --- rotated and mirrored images -----------------------------------------------------------
@@ -632,7 +633,7 @@ void score(const PlateDetection& d, const std::vector<DiscTruth>& truth, int col
     for (size_t t = 1; t < truth.size(); ++t)
       if ((truth[t].px - p.px).norm() < (truth[best].px - p.px).norm()) best = t;
     const double e = (truth[best].px - p.px).norm();
-    if (e > 1.0) {
+    if (e > 1.0 || !truth[best].visible) {
       ++r->invented;
       continue;
     }
@@ -640,8 +641,9 @@ void score(const PlateDetection& d, const std::vector<DiscTruth>& truth, int col
     c.error_px.push_back(e);
   }
   r->err.add(c);
+  // The recall counts the discs whose rim and its blur are whole in view.
   for (size_t t = 0; t < truth.size(); ++t)
-    if (truth[t].visible) ++r->visible, r->found += matched[t];
+    if (truth[t].whole) ++r->visible, r->found += matched[t];
   if (!d.points.empty()) r->wrong_index += compare(d, truth, cols, rows).wrong_index;
   for (const PlateDiscLeftOut& l : d.left_out) ++r->reasons[l.reason.substr(0, l.reason.find(" px") == std::string::npos ? std::string::npos : 22)];
   if (d.rejected) ++r->reasons["image rejected: " + *d.rejected];
@@ -678,10 +680,7 @@ struct Shortfall {
   double min_recall, max_rms;
 };
 const Shortfall kShortfalls[] = {
-    {"paper", "read_noise_8", 0.975, 0.05},
-    {"webcam", "nominal", 0.98, 0.05},  // discs whose rim nearly touches the image border
-    {"webcam", "shadow_3to1", 0.97, 0.09},
-    {"webcam", "read_noise_8", 0.975, 0.05},
+    {"webcam", "shadow_3to1", 0.99, 0.055},  // 0.0504 px: a hard shadow's edge across the discs
 };
 
 void expect_harsh_targets(const Recall& r, const std::string& scenario, const std::string& row) {

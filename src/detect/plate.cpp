@@ -39,6 +39,7 @@
 #include <cmath>
 #include <limits>
 #include <cstdio>
+#include <cstdlib>
 #include <map>
 #include <sstream>
 #include <stdexcept>
@@ -331,7 +332,7 @@ std::vector<Blob> find_dark_blobs(const cv::Mat& gray, int min_area, int max_are
     const int w = stats.at<int>(k, cv::CC_STAT_WIDTH), h = stats.at<int>(k, cv::CC_STAT_HEIGHT);
     const int area = stats.at<int>(k, cv::CC_STAT_AREA);
     if (area < min_area || area > max_area) continue;
-    if (x <= 1 || y <= 1 || x + w >= gray.cols - 1 || y + h >= gray.rows - 1) continue;  // cut by the border
+    if (x < 1 || y < 1 || x + w > gray.cols - 1 || y + h > gray.rows - 1) continue;  // cut by the border
     Blob b;
     b.area = area;
     b.centre = {centroids.at<double>(k, 0), centroids.at<double>(k, 1)};
@@ -774,6 +775,63 @@ std::optional<Eigen::Vector2d> shaped_rim_centre(const std::vector<Eigen::Vector
   return Eigen::Vector2d(near + shape * Eigen::Vector2d(-0.5 * sol(0), -0.5 * sol(1)));
 }
 
+/// The centroid of a plain disc's coverage with its interior and the board
+/// beyond the rim taken as exact: weight 1 deeper than h + ramp inside the
+/// ellipse (centre c, axes R, semi), 0 further than that outside, the
+/// pixel's coverage within h of the rim (h = 2.5 blur sigmas + 1 px, which
+/// holds the blurred rim and the ellipse's error), and smooth steps between.
+/// The coverage centroid counts every pixel's noise at its distance from the
+/// centre, the interior's and the board's too, though they carry nothing
+/// about where the disc is; here only the rim band's noise enters: on a
+/// blurred circle of radius R that is about b J / (pi R) times the noise's
+/// variance over the contrast's square, against the bound's 1 / (pi R) per
+/// J (docs/crb.md; b the band's width). The weights are point-symmetric
+/// about c, so the centre of a centrally symmetric disc is a fixed point,
+/// and a disc shifted by s from c moves the weights' first moment about c
+/// by their sum times s: one step lands on it, to first order. Also takes the disc's
+/// level as exact where the light is uneven across it: the coverage of its
+/// interior with one disc level D is not 1 on both sides. nullopt where the
+/// band reaches beyond the window's margin (a strongly blurred disc: the
+/// coverage centroid stands) or does not settle.
+std::optional<Eigen::Vector2d> rim_band_centroid(const cv::Mat& gray, Eigen::Vector2d c, const Eigen::Matrix2d& R,
+                                                 const Eigen::Vector2d& semi, const Eigen::Vector3d& board,
+                                                 const Eigen::Vector2d& c0, double D, double blur_sigma,
+                                                 double margin) {
+  constexpr double kRamp = 1.0;
+  const double h = 2.0 * blur_sigma + 0.5;
+  if (!(h + kRamp <= margin) || !(semi.minCoeff() > h + kRamp + 1.0)) return std::nullopt;
+  const EllipseForm in_blob(R, semi), in_reach(R, semi.array() + h + kRamp);
+  const auto smooth = [](double t) { t = std::clamp(t, 0.0, 1.0); return t * t * (3.0 - 2.0 * t); };
+  const int ri = int(std::ceil(semi.maxCoeff() + h + kRamp)) + 1;
+  for (int iter = 0; iter < 10; ++iter) {
+    Eigen::Vector2d g = Eigen::Vector2d::Zero();
+    double mass = 0.0;
+    for (int v = int(c.y()) - ri; v <= int(c.y()) + ri + 1; ++v) {
+      int u0, u1;
+      if (v < 0 || v >= gray.rows || !in_reach.row_span(c.x(), c.y(), v, gray.cols, &u0, &u1)) continue;
+      const std::uint8_t* row = gray.ptr<std::uint8_t>(v);
+      const double dv = v - c.y(), Bv = board(0) + board(2) * (v - c0.y());
+      for (int u = u0; u <= u1; ++u) {
+        const double du = u - c.x();
+        const double rho = std::sqrt(in_blob(du, dv)), len = std::hypot(du, dv);
+        const double d = rho > 1e-9 ? len * (1.0 - 1.0 / rho) : -1e9;  // along the ray from c, + outside
+        const double inner = smooth((-h - d) / kRamp), outer = smooth((h + kRamp - d) / kRamp);
+        const double B = Bv + board(1) * (u - c0.x());
+        const double cover = std::clamp((B - row[u]) / (B - D), 0.0, 1.0);
+        const double band = (1.0 - inner) * outer * cover;
+        g += (inner + band) * Eigen::Vector2d(du, dv);
+        mass += inner + band;
+      }
+    }
+    if (!(mass > 0.0)) return std::nullopt;
+    const Eigen::Vector2d step = g / mass;
+    c += step;
+    if (!(step.norm() < 0.5 * margin)) return std::nullopt;
+    if (step.norm() < 1e-4) return c;
+  }
+  return std::nullopt;
+}
+
 /// Coverage-weighted centroid of a dark disc: coverage (B - I) / (B - D),
 /// clipped to [0, 1], over an elliptical window `w.margin` larger than the
 /// blob, re-centred until the centroid settles. The board level B is fitted
@@ -1015,25 +1073,42 @@ std::optional<Centroid> coverage_centroid(const cv::Mat& gray, const Blob& blob,
     // Something lying across the disc (a finger) joins it: along a ray out
     // of the disc towards it the coverage never falls to half, where beside
     // a mark, even one that touches the rim, the board shows between them.
-    // Such a disc's rim is not whole: it is left out.
+    // Such a disc's rim is not whole: it is left out. A finger a pixel or two
+    // beside the rim blurs into it too, but the board still shows between
+    // them as a dip: the coverage falls below the finger's own level beyond
+    // it, by 0.1 and four sigmas of the ring's noise. That disc's rim is
+    // whole; it is measured on its clean arcs (the finger is in the ink mask
+    // below, and touches the rim).
     {
+      double noise2 = 0.0;
+      size_t plain = 0;
+      for (size_t i = 0; i < ring.size(); ++i)
+        if (!off[i]) noise2 += std::pow(ring[i].z() - B_at(ring[i].x(), ring[i].y()), 2), ++plain;
+      const double dip = std::max(0.05, 4.0 * std::sqrt(noise2 / double(std::max<size_t>(plain, 1))) / contrast);
       const Eigen::Matrix2d to_px = R * semi.asDiagonal();
       for (int k = 0; k < 32; ++k) {
         const double th = 2.0 * M_PI * k / 32.0;
         const Eigen::Vector2d p = to_px * Eigen::Vector2d(std::cos(th), std::sin(th));
         const double r = p.norm();
-        double lowest = 1.0;
+        double lowest = 1.0, beyond = 1.0;
         bool inside = true;
-        for (double t = 0.5 * r; t <= r + w.margin && lowest >= 0.5; t += 0.5) {
+        for (double t = 0.5 * r; t <= r + w.margin + 2.0; t += 0.5) {
           const Eigen::Vector2d q = c0 + t * (p / r);
           if (!(q.x() >= 0.0 && q.y() >= 0.0 && q.x() < gray.cols - 1 && q.y() < gray.rows - 1)) {
             inside = false;
             break;
           }
           const double B = B_at(q.x() - c0.x(), q.y() - c0.y());
-          lowest = std::min(lowest, (B - bilinear(gray, q.x(), q.y())) / (B - D));
+          const double cover = (B - bilinear(gray, q.x(), q.y())) / (B - D);
+          if (t <= r + w.margin) {
+            lowest = std::min(lowest, cover);
+            if (lowest < 0.5) break;
+          } else {
+            beyond = std::min(beyond, cover);  // the finger's own level, the last 2 px of the ray
+          }
         }
-        if (inside && lowest >= 0.5) {
+    
+        if (inside && lowest >= 0.5 && !(beyond - lowest > dip)) {
           *why = "something lies across it";
           return std::nullopt;
         }
@@ -1081,12 +1156,24 @@ std::optional<Centroid> coverage_centroid(const cv::Mat& gray, const Blob& blob,
     // Away from the foreign pixels the ring must be plain board: a faint
     // edge there (a finger of about the board's brightness, a hard shadow)
     // would bias the disc without being masked.
-    size_t uneven = 0, plain = 0;
-    for (size_t i = 0; i < ring.size(); ++i) {
-      if (foreign.at<float>(patch_at(ring[i])) > 0.01f) continue;
-      ++plain;
-      uneven += std::abs(ring[i].z() - B_at(ring[i].x(), ring[i].y())) > 0.12 * contrast;
+    // "Off" is 0.12 of the contrast, or 3.5 sigmas of the pixels' noise if
+    // that is more: at a read noise of 8 grey, 0.12 of a plate's contrast is
+    // about 2.2 sigmas, and noise alone passes it in more than 1 pixel in 33.
+    // The noise: the median absolute deviation of the plain ring from its
+    // board level (0.6745 sigma for Gaussian noise).
+    std::vector<double> dev;
+    for (size_t i = 0; i < ring.size(); ++i)
+      if (foreign.at<float>(patch_at(ring[i])) <= 0.01f) dev.push_back(std::abs(ring[i].z() - B_at(ring[i].x(), ring[i].y())));
+    double sigma = 0.0;
+    if (!dev.empty()) {
+      std::vector<double> sorted = dev;
+      std::nth_element(sorted.begin(), sorted.begin() + long(sorted.size() / 2), sorted.end());
+      sigma = sorted[sorted.size() / 2] / 0.6745;
     }
+    const double off_level = std::max(0.12 * contrast, 3.5 * sigma);
+    size_t uneven = 0;
+    const size_t plain = dev.size();
+    for (double d : dev) uneven += d > off_level;
     if (uneven > plain / 33) {
       *why = "the board around it is uneven (a finger or a shadow's edge?)";
       return std::nullopt;
@@ -1112,11 +1199,12 @@ std::optional<Centroid> coverage_centroid(const cv::Mat& gray, const Blob& blob,
   Centroid out;
   double kept_fraction = 1.0;
   Eigen::Matrix2d moment = Eigen::Matrix2d::Zero();  // the coverage's second moment about c0 (plain case)
-  double band_px = 0.0;                              // its rim band's pixels (plain case)
+  double band_px = 0.0, mid_band_px = 0.0;           // its rim bands' pixels (plain case)
   for (int iter = 0; iter < 8; ++iter) {
     Eigen::Vector2d sum = Eigen::Vector2d::Zero();
     double wsum = 0.0, disc_px = 0.0, disc_kept = 0.0, m_uu = 0.0, m_uv = 0.0, m_vv = 0.0;
-    int band = 0;  // pixels of the rim's 10-90 % band (plain case)
+    int band = 0;      // pixels of the rim's 10-90 % band (plain case)
+    int mid_band = 0;  // and of its 25-75 % band, which noise hardly reaches
     for (int v = int(c.y()) - ri; v <= int(c.y()) + ri + 1; ++v) {
       int u0, u1;
       const bool inside_rows = v >= 0 && v < gray.rows;
@@ -1136,6 +1224,7 @@ std::optional<Centroid> coverage_centroid(const cv::Mat& gray, const Blob& blob,
           const double du = u - c0.x();
           m_uu += cover * du * du, m_uv += cover * du * dv, m_vv += cover * dv * dv;
           band += cover > 0.1 && cover < 0.9;
+          mid_band += cover > 0.25 && cover < 0.75;
         }
         continue;
       }
@@ -1162,6 +1251,7 @@ std::optional<Centroid> coverage_centroid(const cv::Mat& gray, const Blob& blob,
     moment << m_uu, m_uv, m_uv, m_vv;
     moment /= wsum;
     band_px = band;
+    mid_band_px = mid_band;
     const double moved = (next - c).norm();
     c = next;
     if ((c - c0).norm() > w.margin) {
@@ -1186,6 +1276,16 @@ std::optional<Centroid> coverage_centroid(const cv::Mat& gray, const Blob& blob,
       *why = "its coverage is not a blurred ellipse's (area " + std::to_string(out.area) + " px, its moments' " +
              std::to_string(shape_area) + " px)";
       return std::nullopt;
+    }
+    // The blur from the 25-75 % band (1.349 sigmas of a Gaussian edge): at a read noise of 8 grey the
+    // board's and the disc's own pixels fall in the 10-90 % band too.
+    const double blur = mid_band_px / ellipse_perimeter(semi(0), semi(1)) / 1.349;
+    // The ellipse itself from the coverage's moments less the blur's (a^2 / 4 along each axis): the
+    // thresholded blob's is off by a fraction of the blur, and the band would have to allow for it.
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> shape(moment - m * m.transpose() - s2 * Eigen::Matrix2d::Identity());
+    if (shape.eigenvalues().minCoeff() > 0.0) {
+      const Eigen::Vector2d axes = 2.0 * shape.eigenvalues().cwiseSqrt();
+      if (const auto rim = rim_band_centroid(gray, c, shape.eigenvectors(), axes, board, c0, D, blur, w.margin)) c = *rim;
     }
   } else {
     // Measured on its clean part: the coverage's area must agree with the blob's (threshold and blur aside).
