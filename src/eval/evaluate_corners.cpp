@@ -245,7 +245,7 @@ CornerStats run_discs(const Scenario& s, const std::string& label, bool pcc, int
     const sim::Plane& plate = scene.planes[0];
     const PlateDetection d = detect_plate(f.image, pattern, PlateDetectOptions{}, &s.camera);
     ++st.frames;
-    for (const sim::DiscTruth& t : f.truth.discs) st.truth_visible += t.visible;
+    for (const sim::DiscTruth& t : f.truth.discs) st.truth_visible += t.whole;
     for (const PlatePoint& p : d.points) {
       // The truth disc this detection is of: the nearest projected centre.
       const sim::DiscTruth* best = nullptr;
@@ -258,12 +258,13 @@ CornerStats run_discs(const Scenario& s, const std::string& label, bool pcc, int
       const double e = (p.px - best->px).norm();
       sq += e * e;
       st.worst_px = std::max(st.worst_px, e);
-      ++st.found;
+      ++(best->whole ? st.found : st.marginal);
       crb2 += std::pow(disc_crb(s, spread, expected, plate, best->col, best->row).rms_px, 2);
     }
   }
-  st.rms_px = st.found ? std::sqrt(sq / st.found) : 0.0;
-  st.crb_px = st.found ? std::sqrt(crb2 / st.found) : 0.0;
+  const int measured = st.found + st.marginal;
+  st.rms_px = measured ? std::sqrt(sq / measured) : 0.0;
+  st.crb_px = measured ? std::sqrt(crb2 / measured) : 0.0;
   return st;
 }
 
@@ -415,7 +416,8 @@ nlohmann::json to_json(const CornerEvaluation& e) {
   nlohmann::json d = nlohmann::json::array();
   for (const auto& r : e.disc_rows)
     d.push_back({{"label", r.label}, {"frames", r.frames}, {"truth_visible", r.truth_visible}, {"found", r.found},
-                 {"invented", r.invented}, {"rms_px", r.rms_px}, {"worst_px", r.worst_px}, {"crb_px", finite_or_null(r.crb_px)}});
+                 {"invented", r.invented}, {"marginal", r.marginal}, {"rms_px", r.rms_px}, {"worst_px", r.worst_px},
+                 {"crb_px", finite_or_null(r.crb_px)}});
   return {{"corners", j}, {"discs", d}};
 }
 
@@ -429,6 +431,7 @@ std::string format_table(const CornerEvaluation& e) {
     for (const auto& r : rs) {
       char b[16] = "";
       if (bias) std::snprintf(b, sizeof b, "%.3f", r.bias_px);
+      else std::snprintf(b, sizeof b, "%d", r.marginal);
       std::snprintf(line, sizeof line, "%-36s %6d %8d %6d %8d %8.3f %8.3f %8s %8.4f %8.2f\n", r.label.c_str(),
                     r.frames, r.truth_visible, r.found, r.invented, r.rms_px, r.worst_px, b, r.crb_px,
                     r.crb_px > 0.0 ? r.rms_px / r.crb_px : 0.0);
@@ -444,7 +447,7 @@ std::string format_table(const CornerEvaluation& e) {
     }
   if (!e.disc_rows.empty()) {
     std::snprintf(line, sizeof line, "\n%-36s %6s %8s %6s %8s %8s %8s %8s %8s %8s\n", "disc centres", "frames",
-                  "visible", "found", "invented", "rms px", "worst px", "", "CRB px", "rms/CRB");
+                  "whole", "found", "invented", "rms px", "worst px", "marginal", "CRB px", "rms/CRB");
     o << line;
     rows(e.disc_rows, false);
   }

@@ -22,6 +22,10 @@ struct CornerStats {
   int truth_visible = 0;  ///< corners the truth says are visible
   int found = 0;          ///< reported visible and visible in truth
   int invented = 0;       ///< reported visible where the truth says hidden
+  /// Discs: detections of discs that are visible but not whole
+  /// (sim::DiscTruth::whole: the rim's blur is cut by the border or a
+  /// finger). Neither found nor invented; their errors are in rms and worst.
+  int marginal = 0;
   double rms_px = 0.0, worst_px = 0.0;
   /// The Cramér-Rao bound (eval/crb.h) for the found points: the root mean
   /// square over them of each one's bound, from its frame's expected image
