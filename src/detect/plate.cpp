@@ -22,7 +22,10 @@
 //     ellipse through them, of the shape the plate's homography gives it
 //     there when the arcs leave a wide gap; a disc next to anything else is
 //     left out, and so is a plain disc whose coverage is not a blurred
-//     ellipse (its moments' area against its sum);
+//     ellipse (its moments' area against its sum); a plain disc's centroid
+//     is then taken again over its rim band alone, the interior and the
+//     board beyond it as exact (rim_band_centroid: their pixels' noise says
+//     nothing about where the disc is);
 //  4. perspective bias: a centroid is the centre of the imaged disc (an
 //     ellipse, further bent by the lens), not the projected disc centre; the
 //     offset predicted from the fitted homography is subtracted.
@@ -776,33 +779,37 @@ std::optional<Eigen::Vector2d> shaped_rim_centre(const std::vector<Eigen::Vector
 }
 
 /// The centroid of a plain disc's coverage with its interior and the board
-/// beyond the rim taken as exact: weight 1 deeper than h + ramp inside the
-/// ellipse (centre c, axes R, semi), 0 further than that outside, the
-/// pixel's coverage within h of the rim (h = 2.5 blur sigmas + 1 px, which
-/// holds the blurred rim and the ellipse's error), and smooth steps between.
-/// The coverage centroid counts every pixel's noise at its distance from the
-/// centre, the interior's and the board's too, though they carry nothing
-/// about where the disc is; here only the rim band's noise enters: on a
-/// blurred circle of radius R that is about b J / (pi R) times the noise's
-/// variance over the contrast's square, against the bound's 1 / (pi R) per
-/// J (docs/crb.md; b the band's width). The weights are point-symmetric
-/// about c, so the centre of a centrally symmetric disc is a fixed point,
-/// and a disc shifted by s from c moves the weights' first moment about c
-/// by their sum times s: one step lands on it, to first order. Also takes the disc's
-/// level as exact where the light is uneven across it: the coverage of its
-/// interior with one disc level D is not 1 on both sides. nullopt where the
-/// band reaches beyond the window's margin (a strongly blurred disc: the
-/// coverage centroid stands) or does not settle.
+/// beyond the rim taken as exact. With rho the pixel's normalised radius in
+/// the ellipse (centre c, axes R, semi; 1 on the rim) and d = (rho - 1) b
+/// (b the shorter semi-axis: d is the distance from the rim along the
+/// shorter axis, and at least that along any other), the weight is 1 deeper
+/// than h + ramp inside, 0 further than that outside, the pixel's coverage
+/// within h of the rim (h = 2 blur sigmas + 0.5 px), and smooth steps
+/// between. The coverage centroid counts every pixel's noise at its distance
+/// from the centre, the interior's and the board's too, though they carry
+/// nothing about where the disc is; here only the rim band's noise enters:
+/// on a blurred circle of radius R that is about b J / (pi R) times the
+/// noise's variance over the contrast's square, against the bound's
+/// 1 / (pi R) per J (docs/crb.md; b the band's width). The weights are
+/// point-symmetric about c, so the centre of a centrally symmetric disc is a
+/// fixed point, and a disc shifted by s from c moves the weights' first
+/// moment about c by their sum times s: one step lands on it, to first
+/// order. The interior's rows are summed in closed form. Also takes the
+/// disc's level as exact where the light is uneven across it: the coverage
+/// of its interior with one disc level D is not 1 on both sides. nullopt
+/// where the band reaches beyond `reach_px` of the rim (the window's margin)
+/// or does not settle.
 std::optional<Eigen::Vector2d> rim_band_centroid(const cv::Mat& gray, Eigen::Vector2d c, const Eigen::Matrix2d& R,
                                                  const Eigen::Vector2d& semi, const Eigen::Vector3d& board,
                                                  const Eigen::Vector2d& c0, double D, double blur_sigma,
-                                                 double margin) {
+                                                 double reach_px) {
   constexpr double kRamp = 1.0;
-  const double h = 2.0 * blur_sigma + 0.5;
-  if (!(h + kRamp <= margin) || !(semi.minCoeff() > h + kRamp + 1.0)) return std::nullopt;
-  const EllipseForm in_blob(R, semi), in_reach(R, semi.array() + h + kRamp);
+  const double h = 2.0 * blur_sigma + 0.5, b = semi.minCoeff(), a = semi.maxCoeff();
+  const double band_rho = (h + kRamp) / b;  // the band's half-width in rho
+  if (!(band_rho * a <= reach_px) || !(band_rho < 0.8)) return std::nullopt;
+  const EllipseForm in_blob(R, semi), in_deep(R, semi * (1.0 - band_rho)), in_reach(R, semi * (1.0 + band_rho));
   const auto smooth = [](double t) { t = std::clamp(t, 0.0, 1.0); return t * t * (3.0 - 2.0 * t); };
-  const int ri = int(std::ceil(semi.maxCoeff() + h + kRamp)) + 1;
+  const int ri = int(std::ceil(a * (1.0 + band_rho))) + 1;
   for (int iter = 0; iter < 10; ++iter) {
     Eigen::Vector2d g = Eigen::Vector2d::Zero();
     double mass = 0.0;
@@ -811,23 +818,33 @@ std::optional<Eigen::Vector2d> rim_band_centroid(const cv::Mat& gray, Eigen::Vec
       if (v < 0 || v >= gray.rows || !in_reach.row_span(c.x(), c.y(), v, gray.cols, &u0, &u1)) continue;
       const std::uint8_t* row = gray.ptr<std::uint8_t>(v);
       const double dv = v - c.y(), Bv = board(0) + board(2) * (v - c0.y());
-      for (int u = u0; u <= u1; ++u) {
+      // The deep interior's span of this row (weight 1): its sums in closed form.
+      int d0 = u1 + 1, d1 = u1;
+      if (in_deep.row_span(c.x(), c.y(), v, gray.cols, &d0, &d1)) {
+        const double n = d1 - d0 + 1;
+        g += Eigen::Vector2d(n * (0.5 * (d0 + d1) - c.x()), n * dv);
+        mass += n;
+      } else {
+        d0 = u1 + 1, d1 = u1;
+      }
+      const auto pixel = [&](int u) {
         const double du = u - c.x();
-        const double rho = std::sqrt(in_blob(du, dv)), len = std::hypot(du, dv);
-        const double d = rho > 1e-9 ? len * (1.0 - 1.0 / rho) : -1e9;  // along the ray from c, + outside
+        const double d = (std::sqrt(in_blob(du, dv)) - 1.0) * b;  // + outside
         const double inner = smooth((-h - d) / kRamp), outer = smooth((h + kRamp - d) / kRamp);
         const double B = Bv + board(1) * (u - c0.x());
         const double cover = std::clamp((B - row[u]) / (B - D), 0.0, 1.0);
-        const double band = (1.0 - inner) * outer * cover;
-        g += (inner + band) * Eigen::Vector2d(du, dv);
-        mass += inner + band;
-      }
+        const double w = inner + (1.0 - inner) * outer * cover;
+        g += w * Eigen::Vector2d(du, dv);
+        mass += w;
+      };
+      for (int u = u0; u < std::min(d0, u1 + 1); ++u) pixel(u);
+      for (int u = std::max(d1 + 1, u0); u <= u1; ++u) pixel(u);
     }
     if (!(mass > 0.0)) return std::nullopt;
     const Eigen::Vector2d step = g / mass;
     c += step;
-    if (!(step.norm() < 0.5 * margin)) return std::nullopt;
-    if (step.norm() < 1e-4) return c;
+    if (!(step.norm() < 0.5 * reach_px)) return std::nullopt;
+    if (step.norm() < 1e-3) return c;  // the next step would be ~1e-4 px
   }
   return std::nullopt;
 }
@@ -1285,7 +1302,10 @@ std::optional<Centroid> coverage_centroid(const cv::Mat& gray, const Blob& blob,
     const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> shape(moment - m * m.transpose() - s2 * Eigen::Matrix2d::Identity());
     if (shape.eigenvalues().minCoeff() > 0.0) {
       const Eigen::Vector2d axes = 2.0 * shape.eigenvalues().cwiseSqrt();
-      if (const auto rim = rim_band_centroid(gray, c, shape.eigenvectors(), axes, board, c0, D, blur, w.margin)) c = *rim;
+      // Within the window's margin: where the blur makes the band wider (a defocused disc), the
+      // coverage centroid stands (the band gains little there).
+      if (const auto rim = rim_band_centroid(gray, c, shape.eigenvectors(), axes, board, c0, D, blur, w.margin))
+        c = *rim;
     }
   } else {
     // Measured on its clean part: the coverage's area must agree with the blob's (threshold and blur aside).
