@@ -42,7 +42,6 @@
 #include <cmath>
 #include <limits>
 #include <cstdio>
-#include <cstdlib>
 #include <map>
 #include <sstream>
 #include <stdexcept>
@@ -1093,7 +1092,7 @@ std::optional<Centroid> coverage_centroid(const cv::Mat& gray, const Blob& blob,
     // Such a disc's rim is not whole: it is left out. A finger a pixel or two
     // beside the rim blurs into it too, but the board still shows between
     // them as a dip: the coverage falls below the finger's own level beyond
-    // it, by 0.1 and four sigmas of the ring's noise. That disc's rim is
+    // it, by 0.05 or four sigmas of the ring's noise (whichever is more). That disc's rim is
     // whole; it is measured on its clean arcs (the finger is in the ink mask
     // below, and touches the rim).
     {
@@ -1124,7 +1123,6 @@ std::optional<Centroid> coverage_centroid(const cv::Mat& gray, const Blob& blob,
             beyond = std::min(beyond, cover);  // the finger's own level, the last 2 px of the ray
           }
         }
-    
         if (inside && lowest >= 0.5 && !(beyond - lowest > dip)) {
           *why = "something lies across it";
           return std::nullopt;
