@@ -209,6 +209,82 @@ TEST(Iterated, ScatterMatchesTheCramerRaoBound) {
   EXPECT_FALSE(crlb_tcp_covariance(paper_camera(), truth, {g[0], g[1]}, sigma));
 }
 
+// Each point weighed by the inverse of its own covariance (IterationOptions::point_weights): with
+// anisotropic, unequal noise the scatter meets the per-point bound and the reported covariance
+// agrees with it, where equal weights are visibly worse. Weights of I change nothing.
+TEST(Iterated, PointWeightsMeetTheBoundOfUnequalNoise) {
+  std::mt19937_64 rng(8);
+  std::normal_distribution<double> nd(0.0, 1.0);
+  const double sigma = 0.05;
+  const auto g = paper_gripper_points();
+  const std::vector<Eigen::Vector3d> four(g.begin(), g.begin() + 4);
+  const Eigen::Isometry3d m = random_motion(rng, 0.02, 0.002);
+  const Eigen::Isometry3d truth = m * paper_cam_from_gripper();
+  // Two corners known well only along one axis (a back corner's, about 3:1 and turned), two plain.
+  std::vector<Eigen::Matrix2d> covs(4, sigma * sigma * Eigen::Matrix2d::Identity());
+  const Eigen::Matrix2d R = Eigen::Rotation2Dd(0.4).toRotationMatrix();
+  covs[2] = R * Eigen::Vector2d(0.5 * sigma * sigma, 9.0 * sigma * sigma).asDiagonal() * R.transpose();
+  covs[3] = Eigen::Vector2d(0.7 * sigma * sigma, 6.0 * sigma * sigma).asDiagonal();
+  const auto crlb = crlb_tcp_covariance(paper_camera(), truth, four, covs);
+  ASSERT_TRUE(crlb);
+  IterationOptions weighted;
+  weighted.sigma_px = sigma;
+  for (const auto& C : covs) weighted.point_weights.push_back(sigma * sigma * C.inverse());
+  IterationOptions plain;
+  plain.sigma_px = sigma;
+  Eigen::Vector3d sq_w = Eigen::Vector3d::Zero(), sq_p = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d predicted_sum = Eigen::Matrix3d::Zero();
+  const int trials = 3000;
+  for (int t = 0; t < trials; ++t) {
+    MotionProblem p = make_problem(m, 4, 0.0, rng);
+    for (size_t i = 0; i < 4; ++i) p.observed[i] += covs[i].llt().matrixL() * Eigen::Vector2d(nd(rng), nd(rng));
+    const MotionEstimate ew = refine_motion(p.cam, p.in_cam, p.observed, weighted);
+    const MotionEstimate ep = refine_motion(p.cam, p.in_cam, p.observed, plain);
+    ASSERT_TRUE(ew.ok() && ep.ok());
+    const Eigen::Vector3d tw = (ew.cam_new_from_cam * p.cam_from_gripper).translation();
+    sq_w += (tw - truth.translation()).cwiseAbs2();
+    sq_p += ((ep.cam_new_from_cam * p.cam_from_gripper).translation() - truth.translation()).cwiseAbs2();
+    predicted_sum += point_covariance(ew.covariance, tw);
+  }
+  const Eigen::Vector3d rms_w = (sq_w / trials).cwiseSqrt(), rms_p = (sq_p / trials).cwiseSqrt();
+  const Eigen::Vector3d bound = crlb->diagonal().cwiseSqrt();
+  for (int a = 0; a < 3; ++a) {
+    EXPECT_NEAR(rms_w(a) / bound(a), 1.0, 0.1) << "axis " << a << " rms " << rms_w(a) << " crlb " << bound(a);
+    EXPECT_NEAR(std::sqrt(predicted_sum(a, a) / trials) / bound(a), 1.0, 0.02) << "axis " << a;
+  }
+  EXPECT_GT(sq_p.sum(), 1.1 * sq_w.sum()) << "equal weights " << rms_p.transpose() << " weighted "
+                                          << rms_w.transpose();
+
+  // Weights of I are no weights.
+  MotionProblem p = make_problem(m, 4, sigma, rng);
+  IterationOptions ones = plain;
+  ones.point_weights.assign(4, Eigen::Matrix2d::Identity());
+  const MotionEstimate a = refine_motion(p.cam, p.in_cam, p.observed, plain);
+  const MotionEstimate b = refine_motion(p.cam, p.in_cam, p.observed, ones);
+  ASSERT_TRUE(a.ok() && b.ok());
+  EXPECT_LT((a.cam_new_from_cam.matrix() - b.cam_new_from_cam.matrix()).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_LT((a.covariance - b.covariance).cwiseAbs().maxCoeff(), 1e-12 * a.covariance.cwiseAbs().maxCoeff());
+  // Weighted and without lines, the lines' solve is the points' solve.
+  LineMotionOptions lo;
+  lo.iteration = weighted;
+  const MotionEstimate wl = refine_motion_with_lines(p.cam, p.in_cam, p.observed, {}, lo);
+  const MotionEstimate wp = refine_motion(p.cam, p.in_cam, p.observed, weighted);
+  ASSERT_TRUE(wl.ok() && wp.ok());
+  EXPECT_LT((wl.cam_new_from_cam.matrix() - wp.cam_new_from_cam.matrix()).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_LT((wl.covariance - wp.covariance).cwiseAbs().maxCoeff(), 1e-9 * wp.covariance.cwiseAbs().maxCoeff());
+
+  // Bad weights are named.
+  IterationOptions short_w = plain;
+  short_w.point_weights.assign(3, Eigen::Matrix2d::Identity());
+  EXPECT_THROW(refine_motion(p.cam, p.in_cam, p.observed, short_w), std::invalid_argument);
+  IterationOptions not_pd = ones;
+  not_pd.point_weights[1] << 1.0, 2.0, 2.0, 1.0;
+  EXPECT_THROW(refine_motion(p.cam, p.in_cam, p.observed, not_pd), std::invalid_argument);
+  IterationOptions not_symmetric = ones;
+  not_symmetric.point_weights[2](0, 1) = 0.5;
+  EXPECT_THROW(refine_motion(p.cam, p.in_cam, p.observed, not_symmetric), std::invalid_argument);
+}
+
 // The bound for a covariance per point: with sigma^2 I for each it is the isotropic bound; a
 // noisier point raises it, and scaling every covariance by k^2 scales it by k^2.
 TEST(Crlb, PerPointCovariancesGeneraliseTheIsotropicBound) {

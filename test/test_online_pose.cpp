@@ -146,5 +146,44 @@ TEST(OnlineJaw, JointSolveRecoversMotionAndOpening) {
   }
 }
 
+// The joint solve with point weights: weights of I are no weights, and weights of k I move
+// nothing but scale the covariance that a given sigma_px reports by 1/k.
+TEST(OnlineJaw, PointWeightsInTheJointSolve) {
+  std::mt19937_64 rng(67);
+  std::normal_distribution<double> nd(0.0, 1.0);
+  const CameraModel cam = test::paper_camera();
+  const Scenario& s = test::paper_scenario();
+  const double o0 = s.fingers.opening_m;
+  const Eigen::Isometry3d base = test::paper_cam_from_gripper();
+  const Eigen::Isometry3d M = test::random_motion(rng, 0.01, 0.002);
+  const auto g = online::points_for_opening(s.gripper_points, o0, o0 + 0.002);
+  std::vector<Eigen::Vector2d> px;
+  for (const auto& p : g) px.push_back(*project(cam, M * (base * p)) + 0.05 * Eigen::Vector2d(nd(rng), nd(rng)));
+  IterationOptions plain;
+  plain.sigma_px = 0.05;
+  IterationOptions ones = plain, fours = plain, turned = plain;
+  ones.point_weights.assign(g.size(), Eigen::Matrix2d::Identity());
+  fours.point_weights.assign(g.size(), 4.0 * Eigen::Matrix2d::Identity());
+  turned.point_weights.assign(g.size(), Eigen::Matrix2d::Identity());
+  turned.point_weights[1] << 9.0, 2.0, 2.0, 1.0;
+  const auto solve = [&](const IterationOptions& io) {
+    return online::refine_motion_and_opening(cam, base, s.gripper_points, o0, px, Eigen::Isometry3d::Identity(), o0,
+                                             io);
+  };
+  const auto a = solve(plain), b = solve(ones), c = solve(fours), d = solve(turned);
+  ASSERT_TRUE(a.motion.ok() && b.motion.ok() && c.motion.ok() && d.motion.ok());
+  EXPECT_LT((a.motion.cam_new_from_cam.matrix() - b.motion.cam_new_from_cam.matrix()).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_NEAR(a.opening_m, b.opening_m, 1e-12);
+  EXPECT_LT((a.motion.cam_new_from_cam.matrix() - c.motion.cam_new_from_cam.matrix()).cwiseAbs().maxCoeff(), 1e-10);
+  EXPECT_LT((0.25 * a.motion.covariance - c.motion.covariance).cwiseAbs().maxCoeff(),
+            1e-9 * a.motion.covariance.cwiseAbs().maxCoeff());
+  EXPECT_NEAR(0.5 * a.opening_sigma_m, c.opening_sigma_m, 1e-9 * a.opening_sigma_m);
+  // A weight that is not I moves the estimate (it is used).
+  EXPECT_GT((a.motion.cam_new_from_cam.matrix() - d.motion.cam_new_from_cam.matrix()).cwiseAbs().maxCoeff(), 1e-9);
+  IterationOptions short_w = plain;
+  short_w.point_weights.assign(g.size() - 1, Eigen::Matrix2d::Identity());
+  EXPECT_THROW(solve(short_w), std::invalid_argument);
+}
+
 }  // namespace
 }  // namespace selfview

@@ -227,6 +227,10 @@ struct IterationOptions {
   /// Pixel noise standard deviation for the covariance. <= 0: estimate it
   /// from the residual when 2n > 6, else leave the covariance NaN.
   double sigma_px = 0.0;
+  /// Each point's 2x2 weight, in the points' order: sigma_px² times the inverse of its own pixel
+  /// covariance, so that I is a point of noise sigma_px in both axes. Empty: every point weighs I.
+  /// Invariant: empty, or one symmetric positive definite matrix per point.
+  std::vector<Eigen::Matrix2d> point_weights;
   DifferentialOptions linear;  ///< for the conditioning checks and the start
 };
 
@@ -253,13 +257,32 @@ inline std::optional<Eigen::MatrixXd> motion_jacobian(const CameraModel& cam,
 }
 
 namespace detail {
+/// Throws std::invalid_argument unless `weights` is empty or has one finite
+/// symmetric positive definite matrix per point.
+inline void check_point_weights(const std::vector<Eigen::Matrix2d>& weights, size_t n, const char* what) {
+  if (weights.empty()) return;
+  if (weights.size() != n)
+    throw std::invalid_argument(std::string(what) + ": " + std::to_string(weights.size()) + " point weights for " +
+                                std::to_string(n) + " points");
+  for (size_t i = 0; i < n; ++i) {
+    const Eigen::Matrix2d& W = weights[i];
+    if (!W.allFinite() || std::abs(W(0, 1) - W(1, 0)) > 1e-9 * W.cwiseAbs().maxCoeff() || !(W(0, 0) > 0.0) ||
+        !(W.determinant() > 0.0))
+      throw std::invalid_argument(std::string(what) + ": point weight " + std::to_string(i) +
+                                  " is not a finite symmetric positive definite matrix");
+  }
+}
+
 /// Adds the reprojection residuals of points moved by `at` (left
-/// perturbation), weighted by w, to the normal equations N, g and their
-/// unweighted squared sum to ss. False when a point does not project.
+/// perturbation), weighted by w and each by its weights[i] (none when empty),
+/// to the normal equations N, g; their unweighted squared sum to ss and, when
+/// given, their weighted one (rᵀ weights[i] r) to ssw. False when a point does
+/// not project.
 inline bool accumulate_points(const CameraModel& cam, const Eigen::Isometry3d& at,
                               const std::vector<Eigen::Vector3d>& points_in_cam,
-                              const std::vector<Eigen::Vector2d>& observed_px, double w, Matrix6d* N, Vector6d* g,
-                              double* ss) {
+                              const std::vector<Eigen::Vector2d>& observed_px, double w,
+                              const std::vector<Eigen::Matrix2d>& weights, Matrix6d* N, Vector6d* g, double* ss,
+                              double* ssw = nullptr) {
   Matrix23d dp;
   Matrix26d Ji;
   for (size_t i = 0; i < points_in_cam.size(); ++i) {
@@ -269,8 +292,16 @@ inline bool accumulate_points(const CameraModel& cam, const Eigen::Isometry3d& a
     Ji.leftCols<3>() = -dp * hat(q);
     Ji.rightCols<3>() = dp;
     const Eigen::Vector2d r = observed_px[i] - *px;
-    N->noalias() += w * (Ji.transpose() * Ji);
-    g->noalias() += w * (Ji.transpose() * r);
+    if (weights.empty()) {
+      N->noalias() += w * (Ji.transpose() * Ji);
+      g->noalias() += w * (Ji.transpose() * r);
+      if (ssw) *ssw += r.squaredNorm();
+    } else {
+      const Matrix26d WJ = weights[i] * Ji;
+      N->noalias() += w * (Ji.transpose() * WJ);
+      g->noalias() += w * (WJ.transpose() * r);
+      if (ssw) *ssw += r.dot(weights[i] * r);
+    }
     *ss += r.squaredNorm();
   }
   return true;
@@ -327,6 +358,7 @@ inline MotionEstimate refine_motion(const CameraModel& cam,
                                     const IterationOptions& options = {},
                                     const std::optional<Eigen::Isometry3d>& initial = std::nullopt) {
   detail::check_sizes(points_in_cam.size(), observed_px.size(), "refine motion");
+  detail::check_point_weights(options.point_weights, points_in_cam.size(), "refine motion");
   MotionEstimate est;
   Eigen::Isometry3d M;
   if (initial) {
@@ -345,12 +377,13 @@ inline MotionEstimate refine_motion(const CameraModel& cam,
   // (no heap allocation on the per-frame path).
   Matrix6d N;
   Vector6d g;
-  double ss = 0.0;
+  double ss = 0.0, ssw = 0.0;
   const auto linearise = [&](const Eigen::Isometry3d& at) {
     N.setZero();
     g.setZero();
-    ss = 0.0;
-    return detail::accumulate_points(cam, at, points_in_cam, observed_px, 1.0, &N, &g, &ss);
+    ss = ssw = 0.0;
+    return detail::accumulate_points(cam, at, points_in_cam, observed_px, 1.0, options.point_weights, &N, &g, &ss,
+                                     &ssw);
   };
 
   Matrix6d Ninv = Matrix6d::Zero();
@@ -358,7 +391,7 @@ inline MotionEstimate refine_motion(const CameraModel& cam,
   if (!detail::gauss_newton_se3(linearise, N, g, options, &M, &Ninv, &last_step, &est)) return est;
   est.residual_rms_px = std::sqrt(ss / double(n));
   double sigma2 = options.sigma_px * options.sigma_px;
-  if (!(options.sigma_px > 0.0) && 2 * n > 6) sigma2 = ss / double(2 * n - 6);
+  if (!(options.sigma_px > 0.0) && 2 * n > 6) sigma2 = ssw / double(2 * n - 6);
   if (sigma2 > 0.0) est.covariance = sigma2 * Ninv;
   est.cam_new_from_cam = M;
   est.xi = motion_log(M);
@@ -486,6 +519,7 @@ inline MotionEstimate refine_motion_with_lines(const CameraModel& cam,
                                                const std::optional<Eigen::Isometry3d>& initial = std::nullopt) {
   detail::check_sizes(points_in_cam.size(), observed_px.size(), "refine motion with lines");
   const IterationOptions& io = options.iteration;
+  detail::check_point_weights(io.point_weights, points_in_cam.size(), "refine motion with lines");
   if (!(io.sigma_px > 0.0)) throw std::invalid_argument("refine motion with lines: sigma_px must be > 0");
   MotionEstimate est;
   Eigen::Isometry3d M;
@@ -525,7 +559,8 @@ inline MotionEstimate refine_motion_with_lines(const CameraModel& cam,
     N.setZero();
     g.setZero();
     ss = 0.0;
-    if (!detail::accumulate_points(cam, at, points_in_cam, observed_px, w_pt, &N, &g, &ss)) return false;
+    if (!detail::accumulate_points(cam, at, points_in_cam, observed_px, w_pt, io.point_weights, &N, &g, &ss))
+      return false;
     Matrix26d Ji;
     for (size_t k = 0; k < prep.size(); ++k) {
       Eigen::Vector2d r;

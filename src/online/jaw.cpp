@@ -52,6 +52,7 @@ MotionOpeningEstimate refine_motion_and_opening(const CameraModel& cam, const Ei
                                                 const Eigen::Isometry3d& initial_motion, double initial_opening,
                                                 const IterationOptions& options) {
   detail::check_sizes(points.size(), obs.size(), "motion and opening");
+  detail::check_point_weights(options.point_weights, points.size(), "motion and opening");
   MotionOpeningEstimate out;
   MotionEstimate& est = out.motion;
   const size_t n = points.size();
@@ -72,16 +73,29 @@ MotionOpeningEstimate refine_motion_and_opening(const CameraModel& cam, const Ei
   double o = initial_opening;
   Matrix7d N, Ninv;
   Vector7d g7;
-  double ss = 0.0;
+  double ss = 0.0, ssw = 0.0;
   const auto linearise = [&]() {
     const auto J = motion_opening_jacobian(cam, M, base, points_for_opening(points, o0, o), a, nullptr);
     if (!J) return false;
     Eigen::VectorXd r(2 * n);
     const auto pts = points_for_opening(points, o0, o);
     for (size_t i = 0; i < n; ++i) r.segment<2>(2 * i) = obs[i] - *project(cam, M * (base * pts[i]));
-    N = J->transpose() * *J;
-    g7 = J->transpose() * r;
     ss = r.squaredNorm();
+    if (options.point_weights.empty()) {
+      N = J->transpose() * *J;
+      g7 = J->transpose() * r;
+      ssw = ss;
+    } else {
+      Eigen::MatrixXd WJ(2 * n, 7);
+      Eigen::VectorXd Wr(2 * n);
+      for (size_t i = 0; i < n; ++i) {
+        WJ.middleRows<2>(2 * i) = options.point_weights[i] * J->middleRows<2>(2 * i);
+        Wr.segment<2>(2 * i) = options.point_weights[i] * r.segment<2>(2 * i);
+      }
+      N = J->transpose() * WJ;
+      g7 = J->transpose() * Wr;
+      ssw = r.dot(Wr);
+    }
     return true;
   };
   const auto solve = [&](Vector7d* x) {
@@ -122,7 +136,7 @@ MotionOpeningEstimate refine_motion_and_opening(const CameraModel& cam, const Ei
   est.rcond = solve(&unused);
   est.residual_rms_px = std::sqrt(ss / double(n));
   double sigma2 = options.sigma_px * options.sigma_px;
-  if (!(options.sigma_px > 0.0) && 2 * n > 7) sigma2 = ss / double(2 * n - 7);
+  if (!(options.sigma_px > 0.0) && 2 * n > 7) sigma2 = ssw / double(2 * n - 7);
   out.opening_sigma_m = std::numeric_limits<double>::quiet_NaN();
   if (sigma2 > 0.0) {
     est.covariance = sigma2 * Ninv.topLeftCorner<6, 6>();
