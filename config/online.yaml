@@ -29,3 +29,4 @@ update_limit_deg: 0.829431
 update_limit_mm: 0.388544
 update_method: iterated
 use_side_lines: true
+weigh_corners_by_covariance: true

@@ -269,6 +269,50 @@ TEST(OnlineCalibrator, FilterBeatsTheSingleFrameAndResetsOnAJump) {
   EXPECT_LT(tcp_error_mm(r, b), tolerance_mm(b, sigma, {0, 1, 2, 3}));
 }
 
+// Corners whose predicted covariances differ (a back corner known well only across its tip
+// edge) weigh by them in the iterated update: the TCP error falls against equal weights, on the
+// 4P set and on all six, and an observation without a covariance weighs as before.
+TEST(OnlineCalibrator, CornersWeighByTheirOwnCovariance) {
+  std::mt19937_64 rng(79);
+  std::normal_distribution<double> nd(0.0, 1.0);
+  const double sigma = 0.05;
+  std::vector<Eigen::Matrix2d> covs(S().gripper_points.size(), sigma * sigma * Eigen::Matrix2d::Identity());
+  covs[2] = Eigen::Vector2d(0.4, 8.0).asDiagonal() * (sigma * sigma);
+  covs[3] = Eigen::Vector2d(0.5, 6.0).asDiagonal() * (sigma * sigma);
+  OnlineOptions weighted;
+  weighted.sigma_px = sigma;
+  weighted.update_limit_deg = weighted.recalibrate_limit_deg = 5.0;  // updates only
+  weighted.update_limit_mm = weighted.recalibrate_limit_mm = 20.0;
+  weighted.max_corner_std_sigmas = 10.0;
+  OnlineOptions plain = weighted;
+  plain.weigh_corners_by_covariance = false;
+  for (const std::vector<int>& hide : {std::vector<int>{4, 5}, std::vector<int>{}}) {
+    double ss_w = 0.0, ss_p = 0.0;
+    const int trials = 300;
+    for (int t = 0; t < trials; ++t) {
+      const Eigen::Isometry3d truth = drifted(1.0);
+      auto obs = observe(truth, 0.0, rng, hide);
+      for (size_t i = 0; i < obs.size(); ++i) {
+        obs[i].px += covs[i].llt().matrixL() * Eigen::Vector2d(nd(rng), nd(rng));
+        obs[i].quality.covariance_px2 = covs[i];
+      }
+      const OnlineResult rw = make(weighted).process_observations(obs, 0.0);
+      const OnlineResult rp = make(plain).process_observations(obs, 0.0);
+      ASSERT_TRUE(rw.measured && rp.measured) << rw.reason << " / " << rp.reason;
+      ss_w += std::pow(tcp_error_mm(rw, truth), 2);
+      ss_p += std::pow(tcp_error_mm(rp, truth), 2);
+    }
+    EXPECT_LT(ss_w, 0.85 * ss_p) << hide.size() << " hidden: weighted " << std::sqrt(ss_w / trials)
+                                << " mm, equal weights " << std::sqrt(ss_p / trials) << " mm";
+  }
+  // Without covariances (zero: an observation that has none) both agree exactly.
+  const Eigen::Isometry3d truth = drifted(1.0);
+  const auto obs = observe(truth, sigma, rng);
+  const OnlineResult a = make(weighted).process_observations(obs, 0.0), b = make(plain).process_observations(obs, 0.0);
+  ASSERT_TRUE(a.measured && b.measured);
+  EXPECT_LT((a.cam_from_gripper.matrix() - b.cam_from_gripper.matrix()).cwiseAbs().maxCoeff(), 1e-12);
+}
+
 TEST(OnlineCalibrator, UpdateMethodsAgreeForSmallDrift) {
   // The paper's first-order update and the exact one are within their
   // second-order error of the iterated one at a small drift.
@@ -329,6 +373,7 @@ TEST(OnlineCalibrator, OptionsFileRoundTripAndErrors) {
   o.filter = true;
   o.corners.gamma = 2.2;
   o.max_corner_std_sigmas = 4.5;
+  o.weigh_corners_by_covariance = false;
   const std::string dir = ::testing::TempDir();
   const std::string good = dir + "/online_ok.yaml", unknown = dir + "/online_unknown.yaml";
   write_file_atomic(good, online::online_options_yaml(o, "test"));
@@ -338,6 +383,7 @@ TEST(OnlineCalibrator, OptionsFileRoundTripAndErrors) {
   EXPECT_TRUE(back.filter);
   EXPECT_DOUBLE_EQ(back.corners.gamma, 2.2);
   EXPECT_DOUBLE_EQ(back.max_corner_std_sigmas, 4.5);
+  EXPECT_FALSE(back.weigh_corners_by_covariance);
   write_file_atomic(unknown, "version: 1\ncorner_gamma: 0\n");
   try {
     online::load_online_options(unknown);
@@ -418,7 +464,8 @@ TEST(OnlineCalibratorImages, SideLinesReduceTheRotationError) {
 }
 
 TEST(OnlineCalibratorImages, CornersNoisierThanItsNoiseAreNotUsed) {
-  // The update weighs every corner as sigma_px; the extractor reports corners up to 0.5 px std. On
+  // The update's weights are relative, so sigma_px stands for a typical corner; the extractor
+  // reports corners up to 0.5 px std. On
   // rendered frames at read noise 8 the calibrator uses only those within max_corner_std_sigmas x
   // sigma_px (3 x 0.05 px), and with a looser limit it gets the noisier ones too.
   Scenario s = S();

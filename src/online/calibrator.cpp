@@ -146,11 +146,34 @@ struct CornerFit {
 };
 
 /// The used corners: their points in the base camera frame and in the
-/// gripper frame, and their pixels.
+/// gripper frame, their pixels and their weights (IterationOptions::point_weights).
 struct UsedCorners {
   std::vector<Eigen::Vector3d> in_base, in_gripper;
   std::vector<Eigen::Vector2d> px;
+  std::vector<Eigen::Matrix2d> weights;
 };
+
+/// The weights of corners idx (IterationOptions::point_weights): each the inverse of its predicted
+/// covariance, scaled by the corners' mean variance, so that a corner of that mean noise in both
+/// axes weighs I and sigma_px keeps its meaning. Empty (every corner weighs I) when a covariance is
+/// missing or not positive definite: an observation made without one.
+std::vector<Eigen::Matrix2d> covariance_weights(const std::vector<detect::CornerObservation>& corners,
+                                                const std::vector<size_t>& idx) {
+  std::vector<Eigen::Matrix2d> w;
+  w.reserve(idx.size());
+  double mean_var = 0.0;
+  for (size_t i : idx) {
+    const Eigen::Matrix2d& C = corners[i].quality.covariance_px2;
+    if (!C.allFinite() || !(C(0, 0) > 0.0) || !(C.determinant() > 1e-12 * C.trace() * C.trace())) return {};
+    w.push_back(C.inverse());
+    mean_var += 0.5 * C.trace() / double(idx.size());
+  }
+  for (Eigen::Matrix2d& W : w) {
+    W *= mean_var;
+    W(0, 1) = W(1, 0) = 0.5 * (W(0, 1) + W(1, 0));
+  }
+  return w;
+}
 
 }  // namespace
 
@@ -218,6 +241,8 @@ struct OnlineCalibrator::Impl {
   /// The mode from the fitted motion relative to the base, eq 14 against the
   /// update / recalibration limits (with hysteresis).
   bool choose_recalibration(const MotionEstimate& fit, size_t corners_used, OnlineResult* r) const;
+  /// The corners weigh by their covariances: the iterated update with weigh_corners_by_covariance.
+  bool weigh() const { return opt.weigh_corners_by_covariance && opt.update_method == UpdateMethod::kIterated; }
   /// Recalibration by exterior orientation (pose.h), refined with the side
   /// lines; moves the base. False (and `why`) when it fails.
   bool recalibrate(const UsedCorners& u, const std::vector<detect::CornerObservation>& corners,
@@ -443,10 +468,12 @@ OnlineResult OnlineCalibrator::Impl::solve(std::vector<detect::CornerObservation
     u.in_gripper.push_back(f.g[i]);
     u.px.push_back(corners[i].px);
   }
+  if (weigh()) u.weights = covariance_weights(corners, f.idx);
   // The side lines (non-coplanar evidence) in the motion, after the corner
   // gates and at the opening they found.
   LineMotionOptions lo;
   lo.iteration = io;
+  lo.iteration.point_weights = u.weights;
   lo.line_floor_px = opt.side_line_floor_px;
   if (!(lo.iteration.sigma_px > 0.0)) {
     const double n2 = 2.0 * double(f.idx.size());
@@ -526,9 +553,11 @@ CornerFit OnlineCalibrator::Impl::fit_corners(std::vector<detect::CornerObservat
       sub.push_back(points[i]);
     }
     const Eigen::Isometry3d start = estimate * base.inverse();
+    IterationOptions wio = io;
+    if (weigh()) wio.point_weights = covariance_weights(*corners, idx);
     if (joint && idx.size() >= 4) {
       const MotionOpeningEstimate mo =
-          refine_motion_and_opening(cam, base, sub, fingers.opening_m, px, start, f.opening, io);
+          refine_motion_and_opening(cam, base, sub, fingers.opening_m, px, start, f.opening, wio);
       fit = mo.motion;
       if (fit.ok() && std::isfinite(mo.opening_m) && mo.opening_m > 0.0) {
         f.opening = mo.opening_m;
@@ -538,11 +567,11 @@ CornerFit OnlineCalibrator::Impl::fit_corners(std::vector<detect::CornerObservat
       } else {
         // The opening is not observable from these corners (e.g. ill-conditioned
         // with the rectangle alone at this view): keep the last one.
-        fit = refine_motion(cam, in_base, px, io, start);
+        fit = refine_motion(cam, in_base, px, wio, start);
         if (fit.status == MotionStatus::kNotConverged) fit.status = MotionStatus::kOk;
       }
     } else {
-      fit = refine_motion(cam, in_base, px, io, start);
+      fit = refine_motion(cam, in_base, px, wio, start);
       if (fit.status == MotionStatus::kNotConverged) fit.status = MotionStatus::kOk;  // settled to rounding
     }
     if (!fit.ok()) {
@@ -557,9 +586,13 @@ CornerFit OnlineCalibrator::Impl::fit_corners(std::vector<detect::CornerObservat
     for (size_t k = 0; k < idx.size(); ++k) {
       std::vector<Eigen::Vector3d> ib;
       std::vector<Eigen::Vector2d> pk;
-      for (size_t l = 0; l < idx.size(); ++l)
-        if (l != k) ib.push_back(in_base[l]), pk.push_back(px[l]);
-      const MotionEstimate loo = refine_motion(cam, ib, pk, io, fit.cam_new_from_cam);
+      IterationOptions lio = io;
+      for (size_t l = 0; l < idx.size(); ++l) {
+        if (l == k) continue;
+        ib.push_back(in_base[l]), pk.push_back(px[l]);
+        if (!wio.point_weights.empty()) lio.point_weights.push_back(wio.point_weights[l]);
+      }
+      const MotionEstimate loo = refine_motion(cam, ib, pk, lio, fit.cam_new_from_cam);
       if (loo.status != MotionStatus::kOk && loo.status != MotionStatus::kNotConverged) continue;
       const auto p = project(cam, loo.cam_new_from_cam * in_base[k]);
       const double e = p ? (*p - px[k]).norm() : std::numeric_limits<double>::infinity();

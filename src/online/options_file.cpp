@@ -50,6 +50,7 @@ const std::map<std::string, Field>& fields() {
       {"lost_after_s", field(&OnlineOptions::lost_after_s)},
       {"sigma_px", field(&OnlineOptions::sigma_px)},
       {"max_corner_std_sigmas", field(&OnlineOptions::max_corner_std_sigmas)},
+      {"weigh_corners_by_covariance", field(&OnlineOptions::weigh_corners_by_covariance)},
       {"estimate_jaw_opening", field(&OnlineOptions::estimate_jaw_opening)},
       {"use_side_lines", field(&OnlineOptions::use_side_lines)},
       {"side_line_floor_px", field(&OnlineOptions::side_line_floor_px)},

@@ -121,11 +121,21 @@ struct OnlineOptions {
   double sigma_px = 0.05;
   /// With sigma_px > 0: a corner whose own predicted std
   /// (detect::CornerQuality::std_px) exceeds this many sigma_px is not used
-  /// (the extractor is run with max_std_px at most that). The update weighs
-  /// every corner as sigma_px, so a much noisier one would count as if it
-  /// were as good; 3 x 0.05 px = 0.15 px. The extractor's own limit
+  /// (the extractor is run with max_std_px at most that): the prediction of
+  /// so noisy a corner is the least to be trusted, and without
+  /// weigh_corners_by_covariance it would count as if it were as good as the
+  /// others; 3 x 0.05 px = 0.15 px. The extractor's own limit
   /// (corners.max_std_px) stands where it is lower, and alone when sigma_px <= 0.
   double max_corner_std_sigmas = 3.0;
+  /// With the iterated update: weigh each corner by the inverse of its own
+  /// predicted covariance (detect::CornerQuality::covariance_px2), scaled so
+  /// that the used corners' mean variance stands for sigma_px², in the update
+  /// and in a recalibration's refinement by the side lines. A corner is known
+  /// best across the edges that make it, and a back corner can be twice as
+  /// noisy as a front one. False, or a corner without a covariance: every
+  /// corner weighs the same in both axes. The first-order and exact updates
+  /// stay the paper's, unweighted.
+  bool weigh_corners_by_covariance = true;
   /// Estimate the jaw opening as a seventh unknown (when the caller gives
   /// none). Needs >= 4 corners.
   bool estimate_jaw_opening = false;
