@@ -85,6 +85,10 @@ noise:
   # default gives.
   pcc_corner_cov_scale: 1.48
 
+# 100 trials a case, not the paper's 20: these cases have no paper cells, and their targets are the
+# bound (1.3x the CRLB). An rms over n trials is uncertain by about 1/sqrt(2n): 16 % over 20 trials,
+# as much as the margin the target leaves; 7 % over 100.
+
 cases:
   - name: strap_slip
     description: the strap slips round the wrist; TCP displaced about 2 mm mostly along camera x
@@ -93,7 +97,7 @@ cases:
     tcp_displacement_m: 0.0020
     spread: 0.0004
     axis_jitter_rad: 0.035
-    trials: 20
+    trials: 100
   - name: strap_tilt
     description: the strap loosens and the camera nods; TCP displaced about 3 mm mostly along camera y
     axis_in_cam: [1.0, 0.0, 0.0]
@@ -101,4 +105,4 @@ cases:
     tcp_displacement_m: 0.0030
     spread: 0.0003
     axis_jitter_rad: 0.035
-    trials: 20
+    trials: 100

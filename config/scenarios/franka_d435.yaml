@@ -84,6 +84,10 @@ noise:
   # (0.96 over 7 trials), so the default is conservative, and so few trials cannot set it.
   pcc_corner_cov_scale: 1.21
 
+# 100 trials a case, not the paper's 20: these cases have no paper cells, and their targets are the
+# bound (1.3x the CRLB). An rms over n trials is uncertain by about 1/sqrt(2n): 16 % over 20 trials,
+# as much as the margin the target leaves; 7 % over 100.
+
 cases:
   - name: cable_pull
     description: the camera's cable pulls the bracket sideways; TCP displaced about 1.5 mm mostly along camera x
@@ -92,7 +96,7 @@ cases:
     tcp_displacement_m: 0.0015
     spread: 0.0003
     axis_jitter_rad: 0.035
-    trials: 20
+    trials: 100
   - name: bracket_tilt
     description: the bracket's screw loosens and the tilt changes; TCP displaced about 4 mm mostly along camera y
     axis_in_cam: [1.0, 0.0, 0.0]
@@ -100,4 +104,4 @@ cases:
     tcp_displacement_m: 0.0040
     spread: 0.0002
     axis_jitter_rad: 0.035
-    trials: 20
+    trials: 100
