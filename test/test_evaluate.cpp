@@ -307,7 +307,7 @@ TEST(EvaluateImages, HasThePointsModeShape) {
   EXPECT_EQ(j["mode"], "images");
   ASSERT_EQ(j["cases"].size(), 2u);
   for (const auto& c : j["cases"]) {
-    for (const char* m : {"3P-U", "4P-U", "5P-U", "4P-R", "5P-R", "4P-I", "4P-F"}) {
+    for (const char* m : {"3P-U", "4P-U", "5P-U", "4P-R", "5P-R", "4P-I", "4P-A", "4P-F"}) {
       ASSERT_TRUE(c["methods"].contains(m)) << m;
       EXPECT_EQ(c["methods"][m]["mean_mm"].size(), 3u);
       EXPECT_TRUE(c["against_paper_reference"].contains(m)) << m;
@@ -319,3 +319,4 @@ TEST(EvaluateImages, HasThePointsModeShape) {
     for (int a = 0; a < 3; ++a) EXPECT_LT(c["methods"]["4P-I"]["max_mm"][size_t(a)].get<double>(), 0.1);
   }
 }
+

@@ -31,6 +31,7 @@ struct ImageMethod {
   UpdateMethod update = UpdateMethod::kIterated;
   bool recalibrate = false;
   bool filtered = false;
+  bool weigh_by_covariance = true;  ///< OnlineOptions::weigh_corners_by_covariance
 };
 
 std::vector<ImageMethod> image_methods(const Scenario& s) {
@@ -55,6 +56,16 @@ std::vector<ImageMethod> image_methods(const Scenario& s) {
     im.point_set = set;
     im.points = sets[set];
     im.recalibrate = true;
+    im.weigh_by_covariance = false;  // the paper's: every corner alike
+    out.push_back(im);
+  }
+  // Ours, iterated with every corner weighed alike: the peer of 4P-I in the same run.
+  if (sets.count("4P")) {
+    ImageMethod im;
+    im.name = "4P-A";
+    im.point_set = "4P";
+    im.points = sets["4P"];
+    im.weigh_by_covariance = false;
     out.push_back(im);
   }
   // Ours, iterated and filtered over K frames of the static drift.
@@ -76,6 +87,7 @@ OnlineOptions options_for(const ImageMethod& m, double sigma_px, double gamma) {
   o.update_method = m.update;
   o.sigma_px = sigma_px;
   o.filter = m.filtered;
+  o.weigh_corners_by_covariance = m.weigh_by_covariance;
   o.filter_time_constant_s = 1e3;  // a static drift: keep every frame
   o.max_prediction_offset_px = 1e9;  // the extractor already searched; the sweep goes beyond 100 px
   if (m.recalibrate) {
