@@ -17,6 +17,7 @@
 #include "selfview/eval/evaluate_corners.h"
 #include "selfview/eval/evaluate_offline.h"
 #include "selfview/eval/evaluate_points.h"
+#include "selfview/eval/sweep.h"
 #include "selfview/sim/imaging.h"
 #include "selfview/sim/self_viewing.h"
 
@@ -320,3 +321,18 @@ TEST(EvaluateImages, HasThePointsModeShape) {
   }
 }
 
+// The switching point of an update against a recalibration: where the update's error rises past
+// sqrt(2) times the recalibration's for good; the first displacement when it is above from the
+// start, -1 when it never is, and NaN points are skipped.
+TEST(Sweep, CrossoverOfAnUpdateWithTheRecalibration) {
+  const std::vector<double> x = {0.0, 1.0, 2.0, 3.0};
+  const std::vector<double> b = {1.0, 1.0, 1.0, 1.0};
+  const double k = std::sqrt(2.0);
+  EXPECT_NEAR(online::crossover(x, {1.0, 1.2, k + 0.2, 3.0}, b), 1.0 + (k - 1.2) / (k + 0.2 - 1.2), 1e-12);
+  // Above once and back below does not count: it is the last rise that stays.
+  EXPECT_NEAR(online::crossover(x, {1.0, 2.0, 1.0, 2.0 * k}, b), 2.0 + (k - 1.0) / (2.0 * k - 1.0), 1e-12);
+  EXPECT_EQ(online::crossover(x, {1.0, 1.1, 1.2, 1.3}, b), -1.0);
+  EXPECT_EQ(online::crossover(x, {2.0, 2.0, 2.0, 2.0}, b), 0.0);
+  EXPECT_NEAR(online::crossover(x, {1.0, std::nan(""), 1.0, 3.0}, b), 2.0 + (k - 1.0) / 2.0, 1e-12);
+  EXPECT_EQ(online::crossover(x, std::vector<double>(4, std::nan("")), b), -1.0);
+}

@@ -136,7 +136,7 @@ SweepResult sweep(const Scenario& s, const SweepOptions& options,
   r.crossover_u_mm = err.count("4P-U") && err.count("4P-R") ? crossover(x, err["4P-U"], err["4P-R"]) : -1.0;
   r.crossover_e_mm = err.count("4P-E") && err.count("4P-R") ? crossover(x, err["4P-E"], err["4P-R"]) : -1.0;
   r.crossover_i_mm = err.count("4P-I") && err.count("4P-R") ? crossover(x, err["4P-I"], err["4P-R"]) : -1.0;
-  const double cross = r.crossover_u_mm > 0.0 ? r.crossover_u_mm : options.max_mm;
+  const double cross = r.crossover_u_mm >= 0.0 ? r.crossover_u_mm : options.max_mm;
   const double dpm = *std::max_element(delta_per_mm.begin(), delta_per_mm.end());
   const double tpm = *std::max_element(d_per_mm.begin(), d_per_mm.end());
   r.derived.update_limit_deg = 0.9 * cross * dpm;

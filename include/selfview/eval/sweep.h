@@ -45,7 +45,9 @@ struct SweepResult {
 /// set, spread 0, no paper reference), then derives the limits: update below
 /// 0.9x, recalibrate beyond 1.1x the paper's update's crossover (the
 /// hysteresis band between), in the eq-14 terms of the case that reaches them
-/// first (largest delta and d per mm). `on_step` (if set) sees the result so
+/// first (largest delta and d per mm). A crossover at the first displacement
+/// gives limits of 0 (always recalibrate); none within the sweep, limits at
+/// its largest displacement. `on_step` (if set) sees the result so
 /// far after each displacement.
 SweepResult sweep(const Scenario& s, const SweepOptions& options = {},
                   const std::function<void(const SweepResult&)>& on_step = {});
@@ -53,8 +55,8 @@ SweepResult sweep(const Scenario& s, const SweepOptions& options = {},
 /// The switching point of an update `a` against a recalibration `b`: the
 /// displacement from which on a's error stays above sqrt(2) times b's (its
 /// own linearisation error then exceeds the measurement noise both share),
-/// linearly interpolated; -1 if never within the sweep. NaN entries (no
-/// estimate) are skipped.
+/// linearly interpolated; the first displacement if a stays above from the
+/// start; -1 if never within the sweep. NaN entries (no estimate) are skipped.
 double crossover(const std::vector<double>& x, const std::vector<double>& a, const std::vector<double>& b);
 
 /// {"scenario", "tcp_displacement_mm", "rms_tcp_error_mm", "failures",
