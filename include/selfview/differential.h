@@ -348,10 +348,11 @@ bool gauss_newton_se3(Linearise&& linearise, const Matrix6d& N, const Vector6d& 
 /// Gauss-Newton on SE(3) ("an iterative procedure which could improve
 /// accuracy", section 4): minimises the reprojection error in distorted
 /// pixels over the exact motion cam_new_from_cam, starting from `initial`
-/// (default: the exact motion of the eq-17 solution). This is the maximum
-/// likelihood estimate for Gaussian pixel noise and attains the Cramer-Rao
-/// bound. Returns the same statuses as the linear solve, plus
-/// kProjectionFailed / kNotConverged.
+/// (default: the exact motion of the eq-17 solution), each point's error
+/// weighted by options.point_weights. This is the maximum likelihood estimate
+/// for Gaussian pixel noise of those covariances (or of equal ones, without
+/// weights) and attains the Cramer-Rao bound. Returns the same statuses as the
+/// linear solve, plus kProjectionFailed / kNotConverged.
 inline MotionEstimate refine_motion(const CameraModel& cam,
                                     const std::vector<Eigen::Vector3d>& points_in_cam,
                                     const std::vector<Eigen::Vector2d>& observed_px,

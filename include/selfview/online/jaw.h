@@ -44,8 +44,9 @@ struct MotionOpeningEstimate {
 };
 
 /// Gauss-Newton over (motion, opening), n >= 4 points (8 equations for 7
-/// unknowns), from `initial_motion` and `initial_opening_m`. Same statuses as
-/// refine_motion; the motion covariance is the 6x6 block of the joint one.
+/// unknowns), from `initial_motion` and `initial_opening_m`, the points
+/// weighted by options.point_weights. Same statuses as refine_motion; the
+/// motion covariance is the 6x6 block of the joint one.
 MotionOpeningEstimate refine_motion_and_opening(const CameraModel& cam, const Eigen::Isometry3d& base_cam_from_gripper,
                                                 const std::vector<GripperPoint>& points, double nominal_opening_m,
                                                 const std::vector<Eigen::Vector2d>& observed_px,
