@@ -74,13 +74,14 @@ online_file: ""              # the calibrator's settings (config/online.yaml, wr
 # A key below that is set overrides the file; unset keys keep the file's value.
 # What is in force is written back to the parameter server before the
 # dynamic_reconfigure server starts (config/README.md, "The node's health policy").
-# All but the first four can also be changed at run time (dynamic_reconfigure,
+# All but the first five can also be changed at run time (dynamic_reconfigure,
 # cfg/Selfview.cfg); a change that fails validation is refused and reported back.
 update_method: iterated      # first_order (the paper's eq 13) | exact (SE(3)) | iterated (Gauss-Newton, ML)
 recalibration_method: visp   # visp | ippe | sqpnp | iterated
 estimate_jaw_opening: false  # the opening as a 7th unknown (needs >= 4 corners)
 use_side_lines: true         # beyond the paper: the vertical finger edges in the motion solve (they pin
                              # the camera's turn about the coplanar fingertips; README, "How it works")
+weigh_corners_by_covariance: true  # the iterated update weighs each corner by its predicted covariance
 # update_limit_deg:          # update (eq 17) while the motion from the base stays within these ...
 # update_limit_mm:           #   (d: the camera centre's displacement, eq 14)
 # recalibrate_limit_deg:     # ... recalibrate (exterior orientation) beyond these; in between keep the mode

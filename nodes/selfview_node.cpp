@@ -185,6 +185,7 @@ void SelfViewNode::read_online_options() {
       pnh_.param<std::string>("recalibration_method", online::to_string(options_.recalibration_method)));
   pnh_.getParam("estimate_jaw_opening", options_.estimate_jaw_opening);
   pnh_.getParam("use_side_lines", options_.use_side_lines);
+  pnh_.getParam("weigh_corners_by_covariance", options_.weigh_corners_by_covariance);
   options_.corners.side_edges = options_.use_side_lines;
   options_.validate();
   for (const auto& d : kDoubles) pnh_.setParam(d.name, options_.*d.field);
