@@ -57,6 +57,26 @@ BENCHMARK(BM_CalibratorFrame)
     ->Arg(int(online::UpdateMethod::kIterated))
     ->Unit(benchmark::kMicrosecond);
 
+/// The iterated update's frame with every corner weighed alike
+/// (weigh_corners_by_covariance false): the cost of the weights, in the same run.
+void BM_CalibratorFrameCornersAlike(benchmark::State& state) {
+  cv::setNumThreads(1);
+  const FrameFixture& f = frame_fx();
+  online::OnlineOptions o;
+  o.weigh_corners_by_covariance = false;
+  online::OnlineCalibrator cal(f.s.camera, f.s.gripper_points, f.s.fingers, f.frame.truth.shot.cam_from_gripper, o);
+  double t = 0.0;
+  int measured = 0, frames = 0;
+  for (auto _ : state) {
+    cal.set_reference(f.frame.truth.shot.cam_from_gripper);
+    const auto r = cal.process(f.frame.image, t += 0.04);
+    measured += r.measured;
+    ++frames;
+  }
+  state.counters["measured"] = double(measured) / std::max(1, frames);
+}
+BENCHMARK(BM_CalibratorFrameCornersAlike)->Unit(benchmark::kMicrosecond);
+
 /// The first frame after the ~4.5 mm drift, predicted from the stale
 /// reference: extraction widens its search, then one recalibration.
 void BM_CalibratorFrameAfterDrift(benchmark::State& state) {
