@@ -36,11 +36,9 @@ const FrameFixture& frame_fx() {
 
 /// Tracking: the calibrator already holds the frame's pose (its prediction
 /// is good), as on every frame after the first.
-void BM_CalibratorFrame(benchmark::State& state) {
+void calibrator_frame(benchmark::State& state, const online::OnlineOptions& o) {
   cv::setNumThreads(1);
   const FrameFixture& f = frame_fx();
-  online::OnlineOptions o;
-  o.update_method = online::UpdateMethod(state.range(0));
   online::OnlineCalibrator cal(f.s.camera, f.s.gripper_points, f.s.fingers, f.frame.truth.shot.cam_from_gripper, o);
   double t = 0.0;
   int measured = 0, frames = 0;
@@ -52,6 +50,12 @@ void BM_CalibratorFrame(benchmark::State& state) {
   }
   state.counters["measured"] = double(measured) / std::max(1, frames);
 }
+
+void BM_CalibratorFrame(benchmark::State& state) {
+  online::OnlineOptions o;
+  o.update_method = online::UpdateMethod(state.range(0));
+  calibrator_frame(state, o);
+}
 BENCHMARK(BM_CalibratorFrame)
     ->Arg(int(online::UpdateMethod::kFirstOrder))
     ->Arg(int(online::UpdateMethod::kIterated))
@@ -60,20 +64,9 @@ BENCHMARK(BM_CalibratorFrame)
 /// The iterated update's frame with every corner weighed alike
 /// (weigh_corners_by_covariance false): the cost of the weights, in the same run.
 void BM_CalibratorFrameCornersAlike(benchmark::State& state) {
-  cv::setNumThreads(1);
-  const FrameFixture& f = frame_fx();
   online::OnlineOptions o;
   o.weigh_corners_by_covariance = false;
-  online::OnlineCalibrator cal(f.s.camera, f.s.gripper_points, f.s.fingers, f.frame.truth.shot.cam_from_gripper, o);
-  double t = 0.0;
-  int measured = 0, frames = 0;
-  for (auto _ : state) {
-    cal.set_reference(f.frame.truth.shot.cam_from_gripper);
-    const auto r = cal.process(f.frame.image, t += 0.04);
-    measured += r.measured;
-    ++frames;
-  }
-  state.counters["measured"] = double(measured) / std::max(1, frames);
+  calibrator_frame(state, o);
 }
 BENCHMARK(BM_CalibratorFrameCornersAlike)->Unit(benchmark::kMicrosecond);
 

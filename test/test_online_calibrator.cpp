@@ -302,6 +302,7 @@ TEST(OnlineCalibrator, CornersWeighByTheirOwnCovariance) {
       ss_w += std::pow(tcp_error_mm(rw, truth), 2);
       ss_p += std::pow(tcp_error_mm(rp, truth), 2);
     }
+    // 0.75 measured on the 4P set; ignoring the weights gives 1.
     EXPECT_LT(ss_w, 0.85 * ss_p) << hide.size() << " hidden: weighted " << std::sqrt(ss_w / trials)
                                 << " mm, equal weights " << std::sqrt(ss_p / trials) << " mm";
   }

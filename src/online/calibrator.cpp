@@ -142,15 +142,15 @@ struct CornerFit {
   std::vector<size_t> idx;         ///< the corners used
   double opening = 0.0;            ///< the jaw opening (estimated when joint)
   std::vector<Eigen::Vector3d> g;  ///< the gripper points at that opening
+  std::vector<Eigen::Matrix2d> weights;  ///< the used corners' (IterationOptions::point_weights)
   std::string hold_reason;         ///< not empty: no fit, hold
 };
 
 /// The used corners: their points in the base camera frame and in the
-/// gripper frame, their pixels and their weights (IterationOptions::point_weights).
+/// gripper frame, and their pixels.
 struct UsedCorners {
   std::vector<Eigen::Vector3d> in_base, in_gripper;
   std::vector<Eigen::Vector2d> px;
-  std::vector<Eigen::Matrix2d> weights;
 };
 
 /// The weights of corners idx (IterationOptions::point_weights): each the inverse of its predicted
@@ -468,12 +468,11 @@ OnlineResult OnlineCalibrator::Impl::solve(std::vector<detect::CornerObservation
     u.in_gripper.push_back(f.g[i]);
     u.px.push_back(corners[i].px);
   }
-  if (weigh()) u.weights = covariance_weights(corners, f.idx);
   // The side lines (non-coplanar evidence) in the motion, after the corner
   // gates and at the opening they found.
   LineMotionOptions lo;
   lo.iteration = io;
-  lo.iteration.point_weights = u.weights;
+  lo.iteration.point_weights = f.weights;
   lo.line_floor_px = opt.side_line_floor_px;
   if (!(lo.iteration.sigma_px > 0.0)) {
     const double n2 = 2.0 * double(f.idx.size());
@@ -553,8 +552,9 @@ CornerFit OnlineCalibrator::Impl::fit_corners(std::vector<detect::CornerObservat
       sub.push_back(points[i]);
     }
     const Eigen::Isometry3d start = estimate * base.inverse();
+    f.weights = weigh() ? covariance_weights(*corners, idx) : std::vector<Eigen::Matrix2d>{};
     IterationOptions wio = io;
-    if (weigh()) wio.point_weights = covariance_weights(*corners, idx);
+    wio.point_weights = f.weights;
     if (joint && idx.size() >= 4) {
       const MotionOpeningEstimate mo =
           refine_motion_and_opening(cam, base, sub, fingers.opening_m, px, start, f.opening, wio);
