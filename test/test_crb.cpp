@@ -239,6 +239,98 @@ TEST(CornerBound, MaximumLikelihoodScatterMeetsIt) {
   }
 }
 
+// An edge whose every pixel column must find its own background and step height (as the corner
+// extractor's every-pixel line fit does) from the pixels within +-half of the edge: the ML line keeps
+// level_nuisance_efficiency of the information. Its offset's scatter at the middle of an edge of length L
+// is sqrt(1 / (k r L)), against sqrt(1 / (k L)) with the levels known.
+TEST(LevelNuisance, AnEdgeFittedWithLevelsOfItsOwnPerRunMeetsTheReducedBound) {
+  struct Case {
+    double angle, sigma, half;
+  };
+  const Case cases[] = {{0.3, 0.8, 3.5}, {0.6, 1.2, 3.5}, {0.1, 0.8, 7.0}};
+  const double L = 60.0;
+  std::uint64_t seed = 31;
+  for (const Case& cs : cases) {
+    Photometry ph;
+    ph.sigma = cs.sigma;
+    se::EdgeBlur blur;
+    blur.psf_sigma_px = ph.sigma;
+    blur.pixel_box = false;
+    const double k = ph.c * ph.c * se::line_spread_energy(blur) / (ph.noise_sd * ph.noise_sd);
+    const double r = se::level_nuisance_efficiency(blur, cs.half);
+    const double known = std::sqrt(1.0 / (k * L)), unknown = std::sqrt(1.0 / (k * r * L));
+    std::mt19937_64 rng(seed++);
+    std::uniform_real_distribution<double> sub(0.0, 1.0);
+    std::normal_distribution<double> noise(0.0, ph.noise_sd), level(0.0, 5.0);
+    const Eigen::Vector2d dir(std::cos(cs.angle), std::sin(cs.angle)), n0(-dir.y(), dir.x());
+    const int trials = 1500;
+    double sq = 0.0;
+    for (int trial = 0; trial < trials; ++trial) {
+      const Eigen::Vector2d c0(50.0 + sub(rng), 50.0 + sub(rng));
+      // The band's pixels, column by column (the edge is within 45 deg of the rows), chosen from the
+      // truth; each column with a background and a step height of its own.
+      std::vector<std::vector<Eigen::Vector2d>> px;
+      std::vector<std::vector<double>> grey;
+      for (int u = int(c0.x() - L); u <= int(c0.x() + L); ++u) {
+        std::vector<Eigen::Vector2d> col;
+        std::vector<double> g;
+        const double b = ph.b + level(rng), c = ph.c + level(rng);
+        for (int v = int(c0.y() - L); v <= int(c0.y() + L); ++v) {
+          const Eigen::Vector2d x(u, v);
+          const double t = (x - c0).dot(dir), d = (x - c0).dot(n0);
+          if (std::abs(t) > 0.5 * L || std::abs(d) > cs.half) continue;
+          col.push_back(x);
+          g.push_back(b + c * Phi(d / ph.sigma) + noise(rng));
+        }
+        if (col.size() >= 4) px.push_back(col), grey.push_back(g);
+      }
+      // Gauss-Newton on the offset rho (along n0, at c0) and the angle; each column's two levels solved
+      // at every step, the Jacobian projected off them (variable projection).
+      double rho = 0.0, a = cs.angle;
+      for (int it = 0; it < 10; ++it) {
+        const Eigen::Vector2d d_a(std::cos(a), std::sin(a)), n_a(-d_a.y(), d_a.x());
+        const Eigen::Vector2d foot = c0 + rho * n0;
+        Eigen::Matrix2d H = Eigen::Matrix2d::Zero();
+        Eigen::Vector2d g = Eigen::Vector2d::Zero();
+        for (size_t j = 0; j < px.size(); ++j) {
+          const int m = int(px[j].size());
+          Eigen::MatrixXd X(m, 2), J(m, 2);
+          Eigen::VectorXd y(m), z(m);
+          for (int i = 0; i < m; ++i) {
+            const Eigen::Vector2d rel = px[j][size_t(i)] - foot;
+            z(i) = rel.dot(n_a) / ph.sigma;
+            X(i, 0) = 1.0, X(i, 1) = Phi(z(i));
+            y(i) = grey[j][size_t(i)];
+            J(i, 0) = phi(z(i)) / ph.sigma * -n0.dot(n_a);  // per unit step height
+            J(i, 1) = phi(z(i)) / ph.sigma * -rel.dot(d_a);
+          }
+          const Eigen::Matrix2d XtX = X.transpose() * X;
+          const Eigen::Vector2d beta = XtX.ldlt().solve(X.transpose() * y);
+          const Eigen::MatrixXd Jp = beta(1) * (J - X * XtX.ldlt().solve(X.transpose() * J));
+          H += Jp.transpose() * Jp;
+          g += Jp.transpose() * (y - X * beta);
+        }
+        const Eigen::Vector2d step = H.ldlt().solve(g);
+        rho += step.x(), a += step.y();
+        if (step.norm() < 1e-9) break;
+      }
+      sq += rho * rho;
+    }
+    const double rms = std::sqrt(sq / trials);
+    std::printf("edge at %.1f rad, sigma %.1f px, levels per column from +-%.1f px: efficiency %.3f; ML offset rms "
+                "%.4f px, bound %.4f px with the levels known, %.4f px without (ratio %.3f)\n",
+                cs.angle, cs.sigma, cs.half, r, rms, known, unknown, rms / unknown);
+    EXPECT_NEAR(rms / unknown, 1.0, 0.07) << "sigma " << cs.sigma << ", half " << cs.half;
+  }
+  // The closed form for a Gaussian much narrower than the band, and the limits.
+  se::EdgeBlur narrow;
+  narrow.psf_sigma_px = 0.5;
+  narrow.pixel_box = false;
+  EXPECT_NEAR(se::level_nuisance_efficiency(narrow, 10.0), 1.0 - std::sqrt(M_PI) * 0.5 / 10.0, 0.01);
+  EXPECT_GT(se::level_nuisance_efficiency(narrow, 40.0), 0.97);
+  EXPECT_LT(se::level_nuisance_efficiency(narrow, 1.0), 0.3);
+}
+
 // The ML centre of a blurred disc b + c Phi((R - |x - p|) / sigma), its radius fitted too, meets the
 // circle's bound: the radius does not couple with the centre.
 TEST(DiscCentreBound, MaximumLikelihoodScatterMeetsIt) {

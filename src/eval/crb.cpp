@@ -42,7 +42,10 @@ PointBound from_information(const Eigen::Matrix2d& F) {
 
 }  // namespace
 
-double line_spread_energy(const EdgeBlur& blur) {
+namespace {
+
+/// The line-spread function of `blur` as grid weights (sum 1, spacing kGridPx, centred).
+std::vector<double> line_spread(const EdgeBlur& blur) {
   const Eigen::Vector2d n = blur.normal.normalized();
   // A Gaussian on the grid (a delta for sigma 0), then the boxes.
   std::vector<double> s;
@@ -61,10 +64,39 @@ double line_spread_energy(const EdgeBlur& blur) {
     s = convolve_box(s, std::abs(n.y()));
   }
   if (blur.motion_px > 0.0) s = convolve_box(s, blur.motion_px * std::abs(blur.motion_dir.normalized().dot(n)));
+  return s;
+}
+
+}  // namespace
+
+double line_spread_energy(const EdgeBlur& blur) {
+  const std::vector<double> s = line_spread(blur);
   // s holds grid weights (sum 1): the density is s / h, and J = sum (s / h)^2 h.
   double j = 0.0;
   for (double x : s) j += x * x;
   return j / kGridPx;
+}
+
+double level_nuisance_efficiency(const EdgeBlur& blur, double half_px) {
+  const std::vector<double> s = line_spread(blur);
+  const int ns = int(s.size()), half = int(std::lround(half_px / kGridPx));
+  if (!(half > 0)) return 0.0;
+  // On the grid over [-half_px, half_px] about the spread's centre: f = s / h (the offset's column,
+  // up to the contrast), S its running integral; the moments of {1, S} and their products with f.
+  double g11 = 0, g1S = 0, gSS = 0, b1 = 0, bS = 0, ff = 0, S = 0;
+  const int centre = (ns - 1) / 2;
+  for (int k = std::min(0, centre - half); k <= std::max(ns - 1, centre + half); ++k) {
+    const double w = k >= 0 && k < ns ? s[size_t(k)] : 0.0;
+    const double f = w / kGridPx, Sm = S + 0.5 * w;  // S at the sample's centre
+    S += w;
+    if (std::abs(k - centre) > half) continue;
+    g11 += kGridPx, g1S += Sm * kGridPx, gSS += Sm * Sm * kGridPx;
+    b1 += f * kGridPx, bS += f * Sm * kGridPx, ff += f * f * kGridPx;
+  }
+  const double det = g11 * gSS - g1S * g1S;
+  if (!(ff > 0.0) || !(det > 0.0)) return 0.0;
+  const double proj = (gSS * b1 * b1 - 2.0 * g1S * b1 * bS + g11 * bS * bS) / det;
+  return std::clamp(1.0 - proj / ff, 0.0, 1.0);
 }
 
 double EdgeEvidence::information_per_px() const {

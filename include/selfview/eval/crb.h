@@ -44,6 +44,16 @@ struct EdgeBlur {
 /// Gaussian alone gives 1 / (2 sqrt(pi) sigma).
 double line_spread_energy(const EdgeBlur& blur);
 
+/// The share of k that an estimator keeps when it must find the two grey
+/// levels of every pixel run across the edge (its background and step
+/// height) from that run's own pixels, those within +-half_px of the edge:
+/// the information about the edge's offset left after projecting its column,
+/// the line-spread s, off span{1, S} (S the step, the running integral of s)
+/// over [-half_px, half_px]. It tends to 1 as the band widens; for a Gaussian
+/// of sigma much narrower than the band it is about 1 - sqrt(pi) sigma /
+/// half_px (about 0.6 for sigma 0.8 px in +-3.5 px).
+double level_nuisance_efficiency(const EdgeBlur& blur, double half_px);
+
 /// The evidence of one straight edge that leaves a corner: its pixels from
 /// t0_px to t1_px along it (px from the corner) inform it, each pixel of
 /// length with k = contrast^2 * spread_energy / noise_var (see above).
