@@ -543,7 +543,7 @@ void SelfViewNode::offline_frame(const SourceFrame& f) {
   online::PccImageCalibration pcc;
   try {
     pcc = online::calibrate_pcc_image(camera_, plate_, points_, gripper_file_.fingers, f.grey, calibrator_->estimate(),
-                                      calibrator_->options().corners);
+                                      detect::offline_corner_options(calibrator_->options().corners));
     why = node::pcc_refusal(pcc, calibrator_->reference(), pcc_gate_);
   } catch (const std::exception& e) {
     why = std::string("PCC solve failed: ") + e.what();

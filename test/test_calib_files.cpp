@@ -264,6 +264,9 @@ TEST(HandEyeOptions, ScenarioNoiseModelOverridesTheDefaults) {
   calib::HandEyeOptions o = calib::hand_eye_options(s);
   EXPECT_EQ(o.corner_cov_scale, calib::kPccCornerCovScale);
   EXPECT_EQ(o.focal_excess_variance, calib::kDiscFocalExcessVariance);
+  // The off-line image's corners: every edge pixel fitted, which kPccCornerCovScale was measured with.
+  EXPECT_TRUE(o.corners.pixel_line_fit);
+  EXPECT_FALSE(detect::CornerOptions{}.pixel_line_fit);
   s.pcc_corner_cov_scale = 2.0;
   s.disc_focal_excess_variance = 0.1;
   o = calib::hand_eye_options(s);

@@ -512,6 +512,11 @@ void gate_by_pose(const CameraModel& cam, const std::vector<CornerModel>& models
 
 }  // namespace
 
+CornerOptions offline_corner_options(CornerOptions o) {
+  o.pixel_line_fit = true;
+  return o;
+}
+
 std::vector<CornerObservation> extract_corners(const cv::Mat& gray, const CameraModel& cam,
                                                const std::vector<CornerModel>& models,
                                                const Eigen::Isometry3d& cam_from_gripper,

@@ -172,7 +172,8 @@ CornerStats run(const Scenario& s, const std::string& label, bool online, Predic
   std::vector<Eigen::Vector2d> err_sum(s.gripper_points.size(), Eigen::Vector2d::Zero());
   std::vector<int> err_n(s.gripper_points.size(), 0);
   const Eigen::Isometry3d nominal = s.mount.cam_from_gripper();
-  CornerOptions co;
+  // The extractor as each path runs it: the on-line tracking's defaults, or the off-line PCC image's.
+  CornerOptions co = online ? CornerOptions{} : offline_corner_options();
   co.gamma = s.imaging.gamma;  // the camera's, as a user sets it (corner_gamma, calibrate-hand-eye --gamma)
   for (int i = 0; i < frames; ++i) {
     const auto d = sim.draw_disturbance(size_t(i) % s.cases.size(), rng);

@@ -55,20 +55,19 @@ class HandEyeError : public std::runtime_error {
 /// scenario sets its own as `noise.pcc_corner_cov_scale`
 /// (Scenario::pcc_corner_cov_scale, hand_eye_options()).
 /// The scale is measured about each corner's own mean error: every corner
-/// also has a steady offset of its own (0.012 px rms per coordinate over the
+/// also has a steady offset of its own (0.011 px rms per coordinate over the
 /// six), which is not white noise. Modelled as independent white noise
-/// (kPccCornerBiasPx > 0) it over-predicts the rotation by 20-25 % (the
-/// offsets mostly shift the gripper, they hardly turn it), so it is left out
-/// (0) and its effect shows as the TCP's mean error in `selfview evaluate
-/// --mode offline`. Measured by `selfview evaluate
-/// config/scenarios/paper.yaml --mode offline --trials N --seed S`
-/// ("corner_noise": cov_scale, bias_px), seeds the README's figures do not
-/// use: 1.32-1.34 (N 150, S 7 and 1995). The single-image sequential TCP x
-/// wants more (1.25 of the predicted at 1.27, S 7, N 300), its TCP y and
-/// rotations less (0.90-0.97): the corners' steady offsets again, which the
-/// white-noise model cannot carry. 1.30 keeps every ratio within 0.8-1.25.
-/// Remeasure when the extractor or the camera changes.
-constexpr double kPccCornerCovScale = 1.30;
+/// (kPccCornerBiasPx > 0) it over-predicts the rotation (the offsets mostly
+/// shift the gripper, they hardly turn it), so it is left out (0) and its
+/// effect shows as the TCP's mean error in `selfview evaluate --mode
+/// offline`. Measured by `selfview evaluate config/scenarios/paper.yaml
+/// --mode offline --trials N --seed S` ("corner_noise": cov_scale, bias_px),
+/// seeds the README's figures do not use: 0.97-0.99 (N 150, S 7 and 1995),
+/// with the off-line extractor's every-pixel line fit
+/// (detect::offline_corner_options), whose corners scatter less than the
+/// scan-line fit's covariance predicts. Remeasure when the extractor or the
+/// camera changes.
+constexpr double kPccCornerCovScale = 0.98;
 constexpr double kPccCornerBiasPx = 0.0;
 
 struct HandEyeOptions {
@@ -90,7 +89,7 @@ struct HandEyeOptions {
   Eigen::Matrix<double, 5, 5> camera_covariance = Eigen::Matrix<double, 5, 5>::Zero();
   double huber = 0.0;  ///< > 0: Huber loss on the whitened residuals (units of sigma)
   detect::PlateDetectOptions plate;
-  detect::CornerOptions corners;
+  detect::CornerOptions corners = detect::offline_corner_options();
   int min_corners = 2;
 };
 

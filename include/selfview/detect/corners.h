@@ -151,8 +151,10 @@ struct CornerOptions {
   /// corners' rms is 0.7-0.8 of the scan lines', but for one camera's
   /// on-line back corners (docs/crb.md), for about 20 us more per edge. Off
   /// by default: with it on, the node's frame-to-tf p99 at 60 Hz measured
-  /// 2.46 ms on a 2-core machine (scripts/bench-node), over its 2 ms target. The checks and the predicted
-  /// covariance (CornerQuality) stay those of the scan-line fit.
+  /// 2.46 ms on a 2-core machine (scripts/bench-node), over its 2 ms target.
+  /// An off-line extraction, with no frame budget, turns it on
+  /// (offline_corner_options). The checks and the predicted covariance
+  /// (CornerQuality) stay those of the scan-line fit.
   bool pixel_line_fit = false;
   /// The camera's encoding gamma: a pixel is 255 (linear / 255)^(1 / gamma)
   /// (scenario.h ImagingModel::gamma); 1 = linear. The step fit models a
@@ -257,6 +259,10 @@ struct CornerObservation {
   CornerQuality quality;
   SideLine side;       ///< the side edge, when the model has one and options.side_edges
 };
+
+/// `o` for an image that no frame rate waits on (the off-line PCC image): with
+/// pixel_line_fit, which the on-line tracking leaves off for its latency.
+CornerOptions offline_corner_options(CornerOptions o = {});
 
 /// Extracts every modelled corner near its prediction from cam_from_gripper;
 /// in a PCC image, given the plate the fingertips stand on (see ContactPlate).
