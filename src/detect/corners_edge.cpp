@@ -19,26 +19,28 @@ class NormalTable {
   static constexpr double kMax = 6.0, kStep = 1.0 / 64.0;
   NormalTable() {
     const int n = int(2.0 * kMax / kStep) + 2;
-    cdf_.resize(size_t(n));
-    pdf_.resize(size_t(n));
+    table_.resize(size_t(n));
     for (int i = 0; i < n; ++i) {
       const double z = -kMax + i * kStep;
-      cdf_[size_t(i)] = 0.5 * std::erfc(-z / std::sqrt(2.0));
-      pdf_[size_t(i)] = std::exp(-0.5 * z * z) / std::sqrt(2.0 * M_PI);
+      table_[size_t(i)] = {0.5 * std::erfc(-z / std::sqrt(2.0)), std::exp(-0.5 * z * z) / std::sqrt(2.0 * M_PI)};
     }
   }
   /// Phi(z) and phi(z), linearly interpolated (error < 1e-5).
   void eval(double z, double* cdf, double* pdf) const {
     if (!(z > -kMax)) { *cdf = 0.0, *pdf = 0.0; return; }
     if (!(z < kMax)) { *cdf = 1.0, *pdf = 0.0; return; }
-    const double x = (z + kMax) / kStep;
+    const double x = (z + kMax) * (1.0 / kStep);
     const int i = int(x);
     const double a = x - i;
-    *cdf = (1 - a) * cdf_[size_t(i)] + a * cdf_[size_t(i + 1)];
-    *pdf = (1 - a) * pdf_[size_t(i)] + a * pdf_[size_t(i + 1)];
+    const Entry &e0 = table_[size_t(i)], &e1 = table_[size_t(i) + 1];
+    *cdf = (1 - a) * e0.cdf + a * e1.cdf;
+    *pdf = (1 - a) * e0.pdf + a * e1.pdf;
   }
  private:
-  std::vector<double> cdf_, pdf_;
+  struct Entry {
+    double cdf, pdf;
+  };
+  std::vector<Entry> table_;  // the two side by side: one lookup reads both
 };
 
 /// Where a blurred step crosses a run of raw pixel values prof[k0..k1]: the
@@ -64,36 +66,34 @@ bool fit_step_once(const float* prof, int k0, int k1, double c0, double w0, doub
   const int m = k1 - k0 + 1;
   if (m < 6 || m > kMaxRun) return false;
   double c = c0, w = w0, var_c = 0.0;
-  double E[kMaxRun], F[kMaxRun];
   for (int it = 0; it < 8; ++it) {
     const double inv_w = 1.0 / w;
-    double s1 = 0, sE = 0, sEE = 0, sP = 0, sEP = 0;
-    for (int j = 0; j < m; ++j) {
-      table.eval((k0 + j - c) * inv_w, &E[j], &F[j]);
-      const double e = E[j], p = prof[k0 + j];
-      s1 += 1, sE += e, sEE += e * e, sP += p, sEP += e * p;
-    }
-    const double det = s1 * sEE - sE * sE;
-    if (!(det > 1e-9)) return false;
-    const double A = (sEE * sP - sE * sEP) / det, H = (s1 * sEP - sE * sP) / det;
-    // Jacobian of the model in c and w, and its projection off span{1, E}.
-    double jc[kMaxRun], jw[kMaxRun];
-    double s1c = 0, sEc = 0, s1w = 0, sEw = 0;
+    // One pass of sums. With A and H solved from span{1, E}, the residual r is orthogonal to 1 and E,
+    // and the Jacobian's columns are J_c = k F and J_w = k F z (k = -H / w, F the density at each
+    // pixel, z its standardised distance from c): their projections off span{1, E}, and the normal
+    // equations and gradient of (c, w), follow from these sums alone.
+    double sE = 0, sEE = 0, sP = 0, sEP = 0, sPP = 0;
+    double sF = 0, sEF = 0, sFz = 0, sEFz = 0, sFF = 0, sFFz = 0, sFFzz = 0, sFP = 0, sFzP = 0;
     for (int j = 0; j < m; ++j) {
       const double z = (k0 + j - c) * inv_w;
-      jc[j] = -H * F[j] * inv_w;
-      jw[j] = jc[j] * z;
-      s1c += jc[j], sEc += E[j] * jc[j], s1w += jw[j], sEw += E[j] * jw[j];
+      double e, f;
+      table.eval(z, &e, &f);
+      const double p = prof[k0 + j], fz = f * z;
+      sE += e, sEE += e * e, sP += p, sEP += e * p, sPP += p * p;
+      sF += f, sEF += e * f, sFz += fz, sEFz += e * fz, sFF += f * f, sFFz += f * fz, sFFzz += fz * fz;
+      sFP += f * p, sFzP += fz * p;
     }
-    // Coefficients of the projections onto 1 and E: (M^T M)^-1 M^T j.
-    const double ac = (sEE * s1c - sE * sEc) / det, bc = (s1 * sEc - sE * s1c) / det;
-    const double aw = (sEE * s1w - sE * sEw) / det, bw = (s1 * sEw - sE * s1w) / det;
-    double cc = 0, cw = 0, ww = 0, rc = 0, rw = 0, rr = 0;
-    for (int j = 0; j < m; ++j) {
-      const double pc = jc[j] - ac - bc * E[j], pw = jw[j] - aw - bw * E[j];
-      const double r = prof[k0 + j] - (A + H * E[j]);
-      cc += pc * pc, cw += pc * pw, ww += pw * pw, rc += pc * r, rw += pw * r, rr += r * r;
-    }
+    const double s1 = m, det = s1 * sEE - sE * sE;
+    if (!(det > 1e-9)) return false;
+    const double A = (sEE * sP - sE * sEP) / det, H = (s1 * sEP - sE * sP) / det;
+    const double k = -H * inv_w;
+    // Coefficients of the projections of F and F z onto 1 and E: (M^T M)^-1 M^T (.).
+    const double ac = (sEE * sF - sE * sEF) / det, bc = (s1 * sEF - sE * sF) / det;
+    const double aw = (sEE * sFz - sE * sEFz) / det, bw = (s1 * sEFz - sE * sFz) / det;
+    const double cc = k * k * (sFF - ac * sF - bc * sEF), cw = k * k * (sFFz - ac * sFz - bc * sEFz);
+    const double ww = k * k * (sFFzz - aw * sFz - bw * sEFz);
+    const double rc = k * (sFP - A * sF - H * sEF), rw = k * (sFzP - A * sFz - H * sEFz);
+    const double rr = std::max(0.0, sPP - A * sP - H * sEP);
     double dc = 0.0, dw = 0.0;
     if (free_width) {
       const double dd = cc * ww - cw * cw;

@@ -246,8 +246,9 @@ bool predict(const CameraModel& cam, const CornerModel& m, const Eigen::Isometry
 /// leave it in image direction `side_dir` (distorted px, unit) for
 /// `len_px`: scanned from where the two contact-plane edges `edge_dir` are
 /// out of reach of the scan window and its flanks, up to side_far_px or the
-/// edge's end; coarse pass about the predicted line, RANSAC, then a fine pass
-/// within +-1.5 px of the first line, and a robust line fit in ideal pixels.
+/// edge's end; coarse pass about the predicted line over its first
+/// kCoarseSpanPx, RANSAC, then a fine pass to the end within +-1.5 px of the
+/// first line, and a robust line fit in ideal pixels.
 /// Reported visible only with enough inliers, straight, unbroken, reaching
 /// back towards the corner and in the predicted direction.
 SideLine measure_side(const cv::Mat& img, const CameraModel& cam, const Eigen::Vector2d& corner,

@@ -34,8 +34,11 @@ SideLine measure_side(const cv::Mat& img, const CameraModel& cam, const Eigen::V
     *hi = half;
   };
   int scanned = 0;
-  const std::vector<Peak> coarse =
-      scan_edge(img, cam, corner, d, ScanPattern{near, far, 2.0 * o.side_step_px}, o, 1.0, wide, &scanned);
+  // The coarse pass finds the line over the stretch next to the corner (kCoarseSpanPx, as for a
+  // corner's edges); the fine pass follows it to the far end (the edge must reach the corner anyway).
+  const std::vector<Peak> coarse = scan_edge(
+      img, cam, corner, d, ScanPattern{near, std::min(far, near + kCoarseSpanPx), 2.0 * o.side_step_px}, o, 1.0,
+      wide, &scanned);
   std::vector<EdgePoint> pts = straight_edge(coarse, d, 0.6, 10.0 * M_PI / 180.0);
   const double flank_inner = clean_flank_inner(coarse);
   const auto first = fit_line(pts, 2, false);
