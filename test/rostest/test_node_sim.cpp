@@ -277,16 +277,12 @@ TEST_F(NodeSim, Reconfigure) {
 // The tolerance: gripper -> camera within 0.05 mm and 0.01 deg of the truth after each
 // scripted disturbance (worst of ten consecutive frames each time).
 //
-// Met since the calibrator uses the vertical finger edges (OnlineOptions::use_side_lines):
-// measured 2026-12-13, three runs: worst 0.0094 mm / 0.0049 deg before the disturbances, 0.0074 /
-// 0.0036 after the cable pull, 0.0121 / 0.0060 after the loosened mount, 0.0135 / 0.0071 after the
-// camera came back, 0.0127 / 0.0065 after ~reset, 0.0124 / 0.0062 after ~calibrate_offline (README,
-// "The ROS 1 node"). With the corners alone it
-// was 0.016 deg before and 0.010-0.021 deg after: the six fingertip corners are coplanar, so the
-// camera's turn about them is weakly observed and the corner extractor's fixed per-pose bias
-// (0.01-0.05 px, which no filter over frames of a static pose removes) became ~0.016 deg
-// (scripts/dev/sim_static_bias.cpp: `... rostest_timeline.yaml 0 100 0 0` gives 0.0161 deg filtered,
-// `... 0 100 0 1` 0.0052 deg).
+// The rotation part of it rests on the vertical finger edges (OnlineOptions::use_side_lines). The
+// six fingertip corners are coplanar, so the camera's turn about them is weakly observed: from the
+// corners alone, the extractor's fixed per-pose bias (0.01-0.05 px, which no filter over frames of a
+// static pose removes) turns the estimate by about 0.016 deg, over the tolerance; with the side lines
+// it is about 0.005 deg (scripts/dev/sim_static_bias.cpp: `... rostest_timeline.yaml 0 100 0 0` and
+// `... 0 100 0 1`, filtered).
 TEST_F(NodeSim, WithinTolerance) {
   ASSERT_GE(accuracy_.size(), 3u);
   for (const auto& a : accuracy_) {
