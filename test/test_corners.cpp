@@ -401,6 +401,41 @@ TEST(Corners, AGammaEncodingCameraIsFittedInLinearLight) {
                std::invalid_argument);
 }
 
+// CornerQuality::span_px, the stretch of each edge the fine pass scans (what the corner evaluation's
+// span bound is computed over): it starts at near_px or beyond, ends at far_px or before, and follows
+// the options.
+TEST(Corners, ReportsTheStretchOfEachEdgeItScans) {
+  for (const std::string name : {"paper", "franka_d435"}) {
+    const Scenario s = load_scenario(std::string(SELFVIEW_SOURCE_DIR) + "/config/scenarios/" + name + ".yaml");
+    const SelfViewSimulator sim(s);
+    for (const double far_px : {CornerOptions{}.far_px, 40.0}) {
+      CornerOptions o;
+      o.far_px = far_px;
+      std::mt19937_64 rng(29);
+      int checked = 0;
+      for (int i = 0; i < 3; ++i) {
+        const Shot shot = sim.online_shot(rng(), sim.draw_disturbance(0, rng));
+        const Frame f = sim.render(shot);
+        const auto obs = extract_corners(f.image, s.camera, corner_models(s, shot.cam_from_gripper),
+                                         shot.cam_from_gripper, o);
+        for (const CornerObservation& c : obs) {
+          if (!c.visible) continue;
+          for (int k = 0; k < 2; ++k) {
+            EXPECT_GE(c.quality.span_px[k][0], o.near_px) << name << " " << c.name;
+            EXPECT_LE(c.quality.span_px[k][1], far_px) << name << " " << c.name;
+            EXPECT_GT(c.quality.span_px[k][1], c.quality.span_px[k][0] + 10.0) << name << " " << c.name;
+          }
+          // Every fingertip edge is longer than 42 px in these views: scanned to far_px = 40.
+          if (far_px == 40.0)
+            for (int k = 0; k < 2; ++k) EXPECT_DOUBLE_EQ(c.quality.span_px[k][1], far_px) << name << " " << c.name;
+          ++checked;
+        }
+      }
+      EXPECT_GE(checked, 6) << name;
+    }
+  }
+}
+
 TEST(Corners, PredictedUncertaintyFollowsTheEvidence) {
   // CornerQuality::std_px comes from the two edge fits' scatter. It must
   // grow when the evidence gets worse (the same frames with 2.5x the read

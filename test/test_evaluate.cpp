@@ -162,6 +162,11 @@ TEST(CornerEvaluation, ReportsCornersAndDiscsAgainstTheTruth) {
     EXPECT_TRUE(std::isfinite(r.crb_px) && r.crb_px > 0.0) << r.label << ": " << r.crb_px;
     EXPECT_GT(r.rms_px, 0.7 * r.crb_px) << r.label;
     EXPECT_LE(r.bias_px, r.rms_px + 1e-12) << r.label;  // rms^2 = bias^2 + scatter^2
+    // The bound over the stretches of the edges the extractor scans: from fewer pixels than the whole
+    // edges, so no lower; the near end alone (3 px of an edge a hundred long) costs several per cent.
+    EXPECT_TRUE(std::isfinite(r.span_crb_px)) << r.label << ": " << r.span_crb_px;
+    EXPECT_GT(r.span_crb_px, 1.02 * r.crb_px) << r.label;
+    EXPECT_LT(r.span_crb_px, 2.0 * r.crb_px) << r.label;
   }
   for (const CornerStats& r : ev.disc_rows) {
     EXPECT_EQ(r.invented, 0) << r.label;              // a disc with a hidden rim is never reported
@@ -175,8 +180,10 @@ TEST(CornerEvaluation, ReportsCornersAndDiscsAgainstTheTruth) {
   EXPECT_EQ(j["corners"].size(), 5u);
   EXPECT_TRUE(j["corners"][0]["crb_px"].is_number());
   EXPECT_TRUE(j["corners"][0]["bias_px"].is_number());
+  EXPECT_TRUE(j["corners"][0]["span_crb_px"].is_number());
   EXPECT_NE(format_table(ev).find("disc centres"), std::string::npos);
   EXPECT_NE(format_table(ev).find("rms/CRB"), std::string::npos);
+  EXPECT_NE(format_table(ev).find("rms/span"), std::string::npos);
 }
 
 // The disc rows' bound, read from an expected image, is the circle's bound of the scenario's blur

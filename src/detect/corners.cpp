@@ -225,6 +225,7 @@ Attempt attempt(const cv::Mat& img, const CameraModel& cam, const Eigen::Vector2
     // that many times farther out.
     near = std::max(near, o.near_px * blur.blur_scale);
     const ScanPattern fine{near, far, step, o.middle_step_factor};
+    at.q.span_px[k][0] = near, at.q.span_px[k][1] = far;
     // Second pass: the strongest peak within +-1.5 px of the RANSAC line on
     // each scan line, for the robust least-squares fit below.
     if (const auto first = fit_line(pts, 2, false)) {

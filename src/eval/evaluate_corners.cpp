@@ -80,9 +80,12 @@ class SpreadTable {
 /// The Cramér-Rao bound (eval/crb.h) on a fingertip corner of this frame: its
 /// two edges as the true pose images them (from the corner to the edge's end
 /// or the image border), each with the mean information of its step in the
-/// expected image. +inf when an edge shows no step.
+/// expected image. With `span` (CornerQuality::span_px), each edge only over
+/// that stretch (px from the corner): the bound of the pixels the extractor
+/// scans. +inf when an edge shows no step.
 eval::PointBound corner_crb(const Scenario& s, const SpreadTable& spread, const cv::Mat& expected,
-                            const CornerModel& m, const Eigen::Isometry3d& cam_from_gripper) {
+                            const CornerModel& m, const Eigen::Isometry3d& cam_from_gripper,
+                            const double (*span)[2] = nullptr) {
   const Imaging& im = s.imaging;
   const CameraModel& cam = s.camera;
   const Eigen::Vector3d corner_in_cam = cam_from_gripper * m.in_gripper;
@@ -115,7 +118,8 @@ eval::PointBound corner_crb(const Scenario& s, const SpreadTable& spread, const 
     }
     if (used == 0) return {};
     ev[e].dir = d;
-    ev[e].t0_px = 0.0, ev[e].t1_px = len;
+    ev[e].t0_px = span ? std::min(span[e][0], len) : 0.0;
+    ev[e].t1_px = span ? std::min(span[e][1], len) : len;
     ev[e].spread_energy = J;
     // The mean information per pixel along the edge, as a contrast and a noise that give it.
     ev[e].noise_var_grey2 = v / used;
@@ -166,7 +170,7 @@ CornerStats run(const Scenario& s, const std::string& label, bool online, Predic
   std::mt19937_64 rng(seed);
   CornerStats st;
   st.label = label;
-  double sq = 0.0, crb2 = 0.0, round2 = 0.0;
+  double sq = 0.0, crb2 = 0.0, span2 = 0.0, round2 = 0.0;
   const SpreadTable spread(s.imaging);
   // Per corner (scenario order, as the models and the truth): the sum and count of its errors.
   std::vector<Eigen::Vector2d> err_sum(s.gripper_points.size(), Eigen::Vector2d::Zero());
@@ -214,10 +218,13 @@ CornerStats run(const Scenario& s, const std::string& label, bool online, Predic
       err_sum[k] += obs[k].px - t.px;
       ++err_n[k];
       crb2 += std::pow(corner_crb(s, spread, expected, true_models[k], shot.cam_from_gripper).rms_px, 2);
+      span2 += std::pow(
+          corner_crb(s, spread, expected, true_models[k], shot.cam_from_gripper, obs[k].quality.span_px).rms_px, 2);
     }
   }
   st.rms_px = st.found ? std::sqrt(sq / st.found) : 0.0;
   st.crb_px = st.found ? std::sqrt(crb2 / st.found) : 0.0;
+  st.span_crb_px = st.found ? std::sqrt(span2 / st.found) : 0.0;
   st.rounding_px = st.found ? std::sqrt(round2 / st.found) : 0.0;
   double b2 = 0.0;
   for (size_t k = 0; k < err_sum.size(); ++k)
@@ -413,7 +420,8 @@ nlohmann::json to_json(const CornerEvaluation& e) {
   for (const auto& r : e.rows)
     j.push_back({{"label", r.label}, {"frames", r.frames}, {"truth_visible", r.truth_visible}, {"found", r.found},
                  {"invented", r.invented}, {"rms_px", r.rms_px}, {"worst_px", r.worst_px}, {"bias_px", r.bias_px},
-                 {"rounding_px", r.rounding_px}, {"crb_px", finite_or_null(r.crb_px)}});
+                 {"rounding_px", r.rounding_px}, {"crb_px", finite_or_null(r.crb_px)},
+                 {"span_crb_px", finite_or_null(r.span_crb_px)}});
   nlohmann::json d = nlohmann::json::array();
   for (const auto& r : e.disc_rows)
     d.push_back({{"label", r.label}, {"frames", r.frames}, {"truth_visible", r.truth_visible}, {"found", r.found},
@@ -425,17 +433,19 @@ nlohmann::json to_json(const CornerEvaluation& e) {
 std::string format_table(const CornerEvaluation& e) {
   std::ostringstream o;
   char line[220];
-  std::snprintf(line, sizeof line, "%-36s %6s %8s %6s %8s %8s %8s %8s %8s %8s\n", "fingertip corners", "frames",
-                "visible", "found", "invented", "rms px", "worst px", "bias px", "CRB px", "rms/CRB");
+  std::snprintf(line, sizeof line, "%-36s %6s %8s %6s %8s %8s %8s %8s %8s %8s %9s\n", "fingertip corners", "frames",
+                "visible", "found", "invented", "rms px", "worst px", "bias px", "CRB px", "rms/CRB", "rms/span");
   o << line;
   auto rows = [&](const std::vector<CornerStats>& rs, bool bias) {
     for (const auto& r : rs) {
       char b[16] = "";
       if (bias) std::snprintf(b, sizeof b, "%.3f", r.bias_px);
       else std::snprintf(b, sizeof b, "%d", r.marginal);
-      std::snprintf(line, sizeof line, "%-36s %6d %8d %6d %8d %8.3f %8.3f %8s %8.4f %8.2f\n", r.label.c_str(),
+      char span[16] = "";
+      if (bias) std::snprintf(span, sizeof span, "%.2f", r.span_crb_px > 0.0 ? r.rms_px / r.span_crb_px : 0.0);
+      std::snprintf(line, sizeof line, "%-36s %6d %8d %6d %8d %8.3f %8.3f %8s %8.4f %8.2f %9s\n", r.label.c_str(),
                     r.frames, r.truth_visible, r.found, r.invented, r.rms_px, r.worst_px, b, r.crb_px,
-                    r.crb_px > 0.0 ? r.rms_px / r.crb_px : 0.0);
+                    r.crb_px > 0.0 ? r.rms_px / r.crb_px : 0.0, span);
       o << line;
     }
   };

@@ -216,6 +216,11 @@ struct CornerQuality {
   double point_sigma_px[2] = {0.0, 0.0};
   int inliers[2] = {0, 0};
   int scanned[2] = {0, 0};
+  /// The stretch of each edge the fine pass scans and its line is fitted to:
+  /// from its first scan line to its last, px from the corner along the edge
+  /// (CornerOptions::near_px, wider at an acute corner or for a blurrier
+  /// edge, to far_px or 2 px before the edge's end).
+  double span_px[2][2] = {{0.0, 0.0}, {0.0, 0.0}};
   double angle_deg = 0.0;              ///< between the two edges
   double gradient = 0.0;               ///< mean edge strength, grey levels per pixel
   double offset_px = 0.0;              ///< distance from the prediction

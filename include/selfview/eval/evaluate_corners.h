@@ -32,6 +32,12 @@ struct CornerStats {
   /// (contrast and noise at its edges or rim, the blur, the edges' lengths).
   /// +inf when one of them has no finite bound.
   double crb_px = 0.0;
+  /// Fingertip corners: the same bound with each edge's evidence limited to
+  /// the stretch the extractor scans (CornerQuality::span_px) instead of the
+  /// whole edge in view. rms_px / span_crb_px is how far the extractor is from
+  /// the bound of its own pixels; crb_px / span_crb_px what the pixels it
+  /// leaves out (next to the corner, beyond far_px) cost. 0 for the discs.
+  double span_crb_px = 0.0;
   /// Fingertip corners: the part of the rms that is systematic, the root mean
   /// square over the found corners of their own corner's mean error over the
   /// row's frames (rms^2 = bias^2 + scatter^2). 0 for the discs (a disc is a
