@@ -4,6 +4,7 @@
 #include <array>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <optional>
 #include <random>
 #include <sstream>
@@ -77,21 +78,19 @@ class SpreadTable {
   std::array<double, 180> j_{};
 };
 
-/// The Cramér-Rao bound (eval/crb.h) on a fingertip corner of this frame: its
-/// two edges as the true pose images them (from the corner to the edge's end
-/// or the image border), each with the mean information of its step in the
-/// expected image. With `span` (CornerQuality::span_px), each edge only over
-/// that stretch (px from the corner): the bound of the pixels the extractor
-/// scans. +inf when an edge shows no step.
-eval::PointBound corner_crb(const Scenario& s, const SpreadTable& spread, const cv::Mat& expected,
-                            const CornerModel& m, const Eigen::Isometry3d& cam_from_gripper,
-                            const double (*span)[2] = nullptr) {
+/// The evidence (eval/crb.h) of a fingertip corner's two edges in this frame,
+/// for its Cramér-Rao bound: each edge as the true pose images it (from the
+/// corner to the edge's end or the image border), with the mean information
+/// of its step in the expected image. nullopt when an edge shows no step.
+std::optional<std::array<eval::EdgeEvidence, 2>> corner_evidence(const Scenario& s, const SpreadTable& spread,
+                                                                 const cv::Mat& expected, const CornerModel& m,
+                                                                 const Eigen::Isometry3d& cam_from_gripper) {
   const Imaging& im = s.imaging;
   const CameraModel& cam = s.camera;
   const Eigen::Vector3d corner_in_cam = cam_from_gripper * m.in_gripper;
   const auto c = project(cam, corner_in_cam);
-  if (!c) return {};
-  eval::EdgeEvidence ev[2];
+  if (!c) return std::nullopt;
+  std::array<eval::EdgeEvidence, 2> ev;
   for (int e = 0; e < 2; ++e) {
     const Eigen::Vector3d dir_in_cam = cam_from_gripper.linear() * m.edge_dir[e];
     // The edge in the image, 1 mm steps, up to its end or the border.
@@ -103,7 +102,7 @@ eval::PointBound corner_crb(const Scenario& s, const SpreadTable& spread, const 
       end = *q;
     }
     const double len = (end - *c).norm();
-    if (!(len > 1.0)) return {};
+    if (!(len > 1.0)) return std::nullopt;
     const Eigen::Vector2d d = (end - *c) / len, n(-d.y(), d.x());
     const double reach = plateau_px(im);
     double k_sum = 0.0, v = 0.0;
@@ -116,16 +115,15 @@ eval::PointBound corner_crb(const Scenario& s, const SpreadTable& spread, const 
       v += st->noise_var;
       ++used;
     }
-    if (used == 0) return {};
+    if (used == 0) return std::nullopt;
     ev[e].dir = d;
-    ev[e].t0_px = span ? std::min(span[e][0], len) : 0.0;
-    ev[e].t1_px = span ? std::min(span[e][1], len) : len;
+    ev[e].t0_px = 0.0, ev[e].t1_px = len;
     ev[e].spread_energy = J;
     // The mean information per pixel along the edge, as a contrast and a noise that give it.
     ev[e].noise_var_grey2 = v / used;
     ev[e].contrast_grey = std::sqrt(k_sum / used * ev[e].noise_var_grey2 / J);
   }
-  return eval::corner_bound(ev[0], ev[1]);
+  return ev;
 }
 
 /// The bound on a disc's image centre from its rim as the shot images it:
@@ -217,9 +215,20 @@ CornerStats run(const Scenario& s, const std::string& label, bool online, Predic
       ++st.found;
       err_sum[k] += obs[k].px - t.px;
       ++err_n[k];
-      crb2 += std::pow(corner_crb(s, spread, expected, true_models[k], shot.cam_from_gripper).rms_px, 2);
-      span2 += std::pow(
-          corner_crb(s, spread, expected, true_models[k], shot.cam_from_gripper, obs[k].quality.span_px).rms_px, 2);
+      // The bound of the whole edges, and of the stretch of each that the extractor scans
+      // (CornerQuality::span_px, px from the corner).
+      if (auto ev = corner_evidence(s, spread, expected, true_models[k], shot.cam_from_gripper)) {
+        crb2 += std::pow(eval::corner_bound((*ev)[0], (*ev)[1]).rms_px, 2);
+        for (int q = 0; q < 2; ++q) {
+          eval::EdgeEvidence& edge = (*ev)[size_t(q)];
+          const double len = edge.t1_px;
+          edge.t0_px = std::min(obs[k].quality.span_px[q][0], len);
+          edge.t1_px = std::min(obs[k].quality.span_px[q][1], len);
+        }
+        span2 += std::pow(eval::corner_bound((*ev)[0], (*ev)[1]).rms_px, 2);
+      } else {
+        crb2 = span2 = std::numeric_limits<double>::infinity();
+      }
     }
   }
   st.rms_px = st.found ? std::sqrt(sq / st.found) : 0.0;
