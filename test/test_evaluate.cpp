@@ -241,6 +241,9 @@ TEST(CornerEvaluation, EveryScenarioFileFindsItsCornersAndDiscs) {
     o.frames = 6;
     o.seed = s.seed;
     o.degradation = false;
+    // What is found, not how exactly: the renderer's own lattice (a third of the time of the
+    // evaluation's finer one) resolves an edge to a hundredth of a pixel.
+    o.supersamples = sim::RenderOptions{}.supersamples;
     const CornerEvaluation ev = evaluate_corners(s, o);
     for (const CornerStats& r : ev.rows) {
       std::printf("%-12s %-28s visible %3d found %3d invented %d rms %.3f px worst %.3f px CRB %.4f px\n",

@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <random>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -396,6 +397,56 @@ TEST(Render, MoreSupersamplesResolveEdgesFiner) {
   RenderOptions bad;
   bad.supersamples = 30;
   EXPECT_THROW(Renderer(paper().camera, bad), std::invalid_argument);
+}
+
+// An edge aligned with the pixel grid falls at the same sub-pixel phase in every row, so the
+// lattice's error in its coverage does not average out along it, and a line fitted to the edge keeps
+// it. A vertical box edge (no lens distortion) at seeded random phases: its position from the
+// coverage of one row against the analytic one. At the renderer's default lattice (34) the worst is
+// near 1/(2 N) = 0.015 px, as large as a fingertip edge's Cramér-Rao bound on the scenarios
+// (0.008-0.01 px at the paper's noise over a 100 px stretch, docs/crb.md); the corner evaluation
+// renders with 233 (detect::CornerEvaluationOptions::supersamples), which leaves a few thousandths.
+TEST(Render, AnEdgeAlignedWithThePixelGridIsAsExactAsTheLattice) {
+  const CameraModel cam = CameraModel::paper(64, 16, 962.0, 0.0);
+  const double z = 0.2;
+  std::mt19937_64 rng(17);
+  std::uniform_real_distribution<double> phase(0.0, 1.0);
+  std::vector<double> phases(40);
+  for (double& p : phases) p = phase(rng);
+  auto worst_offset = [&](int supersamples) {
+    RenderOptions o;
+    o.supersamples = supersamples;
+    const Renderer r(cam, o);
+    double worst = 0.0;
+    for (const double p : phases) {
+      const double edge_u = 31.5 + p;  // the box covers u < edge_u
+      Scene sc;
+      sc.lighting.ambient = 1.0;
+      sc.planes.push_back(uniform_plane(facing(z), 0.8f));
+      Box box;
+      const double zb = z - 0.001;
+      box.cam_from_box.translation() << (edge_u - cam.cx) / cam.fx * zb, 0.0, zb;
+      box.lo << -0.2, -0.2, 0.0;
+      box.hi << 0.0, 0.2, 0.01;
+      for (float& a : box.albedo) a = 0.2f;
+      sc.boxes.push_back(box);
+      std::vector<float> rad;
+      r.render(sc, &rad);
+      // The bright plane covers u > edge_u: the coverage summed over the row's pixels 24..40 is
+      // (40 + 0.5) - edge_u.
+      const float* row = &rad[size_t(8 * cam.width)];
+      double cover = 0.0;
+      for (int u = 24; u <= 40; ++u) cover += (row[u] - 0.2) / (0.8 - 0.2);
+      worst = std::max(worst, std::abs(40.5 - cover - edge_u));
+    }
+    return worst;
+  };
+  const double coarse = worst_offset(RenderOptions{}.supersamples), fine = worst_offset(233);
+  std::printf("[          ] an edge along the pixel grid, worst offset over 40 phases: %.4f px at %d samples, "
+              "%.4f px at 233\n",
+              coarse, RenderOptions{}.supersamples, fine);
+  EXPECT_GT(coarse, 0.008);  // 1/(2 N) = 0.0147 for N = 34
+  EXPECT_LT(fine, 0.003);    // 1/(2 N) = 0.0021
 }
 
 TEST(Render, DiscEllipseCentreIsOffTheProjectedCentreAsPerspectivePredicts) {

@@ -1,6 +1,7 @@
 // The test bench's commands: the evaluations and the sweep (src/eval/). A build
 // without the evaluations (SELFVIEW_BUILD_EVALUATIONS off) leaves this file out.
 //   selfview evaluate SCENARIO --mode points|corners|offline|images [--json OUT] [--trials N] [--seed S]
+//   selfview evaluate SCENARIO --mode corners [--supersamples N]
 //   selfview evaluate SCENARIO --mode axxb [--quick] [--json OUT] [--png OUT] [--trials N] [--seed S]
 //   selfview sweep SCENARIO --max-mm 10 --steps 11 --json OUT --png OUT [--config-out FILE]
 #include <cstdio>
@@ -32,7 +33,7 @@ namespace {
 struct EvaluateArgs {
   std::string scenario, mode = "points", json_out, png_out;
   bool quick = false, quiet = false, per_trial = false;
-  std::optional<int> trials;
+  std::optional<int> trials, supersamples;
   std::optional<std::uint64_t> seed;
   std::optional<double> sigma, cov_scale, bias_px, focal_excess;
 };
@@ -63,6 +64,7 @@ void run_evaluate(const EvaluateArgs& a) {
     selfview::detect::CornerEvaluationOptions co;
     if (a.trials) co.frames = *a.trials;
     co.seed = a.seed.value_or(s.seed);
+    if (a.supersamples) co.supersamples = *a.supersamples;
     const auto ev = selfview::detect::evaluate_corners(s, co);
     write_report(a, selfview::detect::to_json(ev), selfview::detect::format_table(ev));
   } else {
@@ -121,6 +123,10 @@ SELFVIEW_CLI_COMMAND(evaluate) {
   c->add_option("--json", a->json_out, "write the report as JSON to this file (atomically)");
   c->add_option("--trials", a->trials, "trials per case (overrides the file)")->check(CLI::PositiveNumber);
   c->add_option("--seed", a->seed, "random seed (overrides the file)");
+  c->add_option("--supersamples", a->supersamples,
+                   "corners: the renderer's samples per edge pixel, a Fibonacci number (default 233; the renderer's "
+                   "own default, 34, leaves an edge's truth about 1/80 px off)")
+      ->check(CLI::PositiveNumber);
   c->add_option("--sigma-px", a->sigma, "corner noise in pixels (overrides the file)")
       ->check(CLI::NonNegativeNumber);
   c->add_flag("--quiet", a->quiet, "do not print the table");

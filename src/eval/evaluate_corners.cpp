@@ -162,9 +162,16 @@ eval::PointBound disc_crb(const Scenario& s, const SpreadTable& spread, const cv
   return eval::disc_centre_bound(samples);
 }
 
+/// The renderer of a row's frames: the scenario's PSF, and `supersamples` per edge pixel.
+sim::RenderOptions render_options(int supersamples) {
+  sim::RenderOptions ro;
+  ro.supersamples = supersamples;
+  return ro;
+}
+
 CornerStats run(const Scenario& s, const std::string& label, bool online, Prediction pred, int frames,
-                std::uint64_t seed) {
-  const sim::SelfViewSimulator sim(s);
+                std::uint64_t seed, int supersamples) {
+  const sim::SelfViewSimulator sim(s, render_options(supersamples));
   std::mt19937_64 rng(seed);
   CornerStats st;
   st.label = label;
@@ -242,8 +249,9 @@ CornerStats run(const Scenario& s, const std::string& label, bool online, Predic
   return st;
 }
 
-CornerStats run_discs(const Scenario& s, const std::string& label, bool pcc, int frames, std::uint64_t seed) {
-  const sim::SelfViewSimulator sim(s);
+CornerStats run_discs(const Scenario& s, const std::string& label, bool pcc, int frames, std::uint64_t seed,
+                      int supersamples) {
+  const sim::SelfViewSimulator sim(s, render_options(supersamples));
   std::mt19937_64 rng(seed);
   char spec[128];
   std::snprintf(spec, sizeof spec, "circles:%dx%d:%.17g:%.17g", s.plate.cols, s.plate.rows, s.plate.pitch_m,
@@ -366,27 +374,27 @@ eval::PointBound disc_centre_bound_in_image(const Scenario& s, const cv::Mat& ex
 CornerEvaluation evaluate_corners(const Scenario& s, const CornerEvaluationOptions& o) {
   CornerEvaluation ev;
   const int n = o.frames;
-  ev.rows.push_back(run(s, "on-line, true pose", true, Prediction::kTrue, n, o.seed));
-  ev.rows.push_back(run(s, "on-line, stale (jump)", true, Prediction::kStale, n, o.seed));
-  ev.rows.push_back(run(s, "on-line, acquisition", true, Prediction::kAcquire, n, o.seed));
-  ev.rows.push_back(run(s, "PCC, true pose", false, Prediction::kTrue, n, o.seed + 1));
-  ev.rows.push_back(run(s, "PCC, acquisition", false, Prediction::kAcquire, n, o.seed + 1));
-  ev.disc_rows.push_back(run_discs(s, "plate view", false, n, o.seed + 5));
-  ev.disc_rows.push_back(run_discs(s, "PCC view (fingers on it)", true, n, o.seed + 6));
+  ev.rows.push_back(run(s, "on-line, true pose", true, Prediction::kTrue, n, o.seed, o.supersamples));
+  ev.rows.push_back(run(s, "on-line, stale (jump)", true, Prediction::kStale, n, o.seed, o.supersamples));
+  ev.rows.push_back(run(s, "on-line, acquisition", true, Prediction::kAcquire, n, o.seed, o.supersamples));
+  ev.rows.push_back(run(s, "PCC, true pose", false, Prediction::kTrue, n, o.seed + 1, o.supersamples));
+  ev.rows.push_back(run(s, "PCC, acquisition", false, Prediction::kAcquire, n, o.seed + 1, o.supersamples));
+  ev.disc_rows.push_back(run_discs(s, "plate view", false, n, o.seed + 5, o.supersamples));
+  ev.disc_rows.push_back(run_discs(s, "PCC view (fingers on it)", true, n, o.seed + 6, o.supersamples));
   if (!o.degradation) return ev;
   for (const auto& [label, v] : imaging_variants(s, "plate view", {1.0, 1.5}, {4.0, 8.0}))
-    ev.disc_rows.push_back(run_discs(v, label, false, n, o.seed + 5));
+    ev.disc_rows.push_back(run_discs(v, label, false, n, o.seed + 5, o.supersamples));
   for (const auto& [label, v] : harsh_variants(s, "plate view"))
-    ev.disc_rows.push_back(run_discs(v, label, false, n, o.seed + 5));
+    ev.disc_rows.push_back(run_discs(v, label, false, n, o.seed + 5, o.supersamples));
   int k = 0;
   for (const auto& [label, v] : imaging_variants(s, "on-line", {0.5, 1.0, 1.5}, {4.0, 8.0}))
-    ev.rows.push_back(run(v, label, true, Prediction::kTrue, n, o.seed + (k++ < 3 ? 2 : 3)));
+    ev.rows.push_back(run(v, label, true, Prediction::kTrue, n, o.seed + (k++ < 3 ? 2 : 3), o.supersamples));
   for (const auto& [label, v] : harsh_variants(s, "on-line", false))
-    ev.rows.push_back(run(v, label, true, Prediction::kTrue, n, o.seed + 7));
+    ev.rows.push_back(run(v, label, true, Prediction::kTrue, n, o.seed + 7, o.supersamples));
   for (const auto& [label, v] : finger_variants(s, "on-line", true))
-    ev.rows.push_back(run(v, label, true, Prediction::kTrue, n, o.seed + 8));
+    ev.rows.push_back(run(v, label, true, Prediction::kTrue, n, o.seed + 8, o.supersamples));
   for (const auto& [label, v] : finger_variants(s, "PCC", false))
-    ev.rows.push_back(run(v, label, false, Prediction::kTrue, n, o.seed + 9));
+    ev.rows.push_back(run(v, label, false, Prediction::kTrue, n, o.seed + 9, o.supersamples));
   {
     // A block standing in front of the inner right back corner, placed from that corner so that it
     // stays between the fingers, 2 mm clear of the inner face, on every gripper: 10 mm wide along x,
@@ -405,7 +413,7 @@ CornerEvaluation evaluate_corners(const Scenario& s, const CornerEvaluationOptio
       const double frontward = corner->in_gripper.y() > 0.0 ? -1.0 : 1.0;
       v.scene.object_centre_in_gripper_m =
           corner->in_gripper + Eigen::Vector3d(inward * 0.007, frontward * 0.25 * D, -0.016);
-      ev.rows.push_back(run(v, "on-line, a corner occluded", true, Prediction::kTrue, n, o.seed + 4));
+      ev.rows.push_back(run(v, "on-line, a corner occluded", true, Prediction::kTrue, n, o.seed + 4, o.supersamples));
     }
   }
   {
@@ -415,7 +423,7 @@ CornerEvaluation evaluate_corners(const Scenario& s, const CornerEvaluationOptio
     // is the texture's share of the error.
     Scenario v = s;
     v.scene.table_texture = 0.0;
-    ev.rows.push_back(run(v, "on-line, true pose, plain table", true, Prediction::kTrue, n, o.seed));
+    ev.rows.push_back(run(v, "on-line, true pose, plain table", true, Prediction::kTrue, n, o.seed, o.supersamples));
   }
   return ev;
 }

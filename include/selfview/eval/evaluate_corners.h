@@ -65,6 +65,14 @@ struct CornerEvaluationOptions {
   int frames = 20;       ///< per row
   std::uint64_t seed = 1;
   bool degradation = true;  ///< also the blur / noise / occlusion rows
+  /// The renderer's samples per edge pixel (sim::RenderOptions::supersamples,
+  /// a Fibonacci number). The truth the extractor is measured against is only
+  /// as exact as the render: its lattice resolves an edge to about 1/N px,
+  /// and along an edge aligned with the pixel grid (a fingertip's front edge)
+  /// that error is the same in every row, so a line fit keeps it. At the
+  /// renderer's default (34) it is about 1/80 px rms, near an edge's own
+  /// bound (0.008-0.01 px); at 233 it is well below it (test_render).
+  int supersamples = 233;
 };
 
 /// Rows: on-line and PCC frames (both disturbance cases alternating) with
