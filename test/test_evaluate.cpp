@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <random>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -18,6 +19,7 @@
 #include "selfview/eval/evaluate_offline.h"
 #include "selfview/eval/evaluate_points.h"
 #include "selfview/eval/sweep.h"
+#include "selfview/differential.h"
 #include "selfview/sim/imaging.h"
 #include "selfview/sim/self_viewing.h"
 
@@ -184,6 +186,133 @@ TEST(CornerEvaluation, ReportsCornersAndDiscsAgainstTheTruth) {
   EXPECT_NE(format_table(ev).find("disc centres"), std::string::npos);
   EXPECT_NE(format_table(ev).find("rms/CRB"), std::string::npos);
   EXPECT_NE(format_table(ev).find("rms/span"), std::string::npos);
+}
+
+// How near the extractor's edges come to the bound on the renderer's own frames, and what keeps them
+// from it. Each frame's expected image is exposed again and again with fresh noise (the renderer's
+// noise model, rounded to 8 bits), so the scatter of each fitted edge about its own mean is the
+// noise's part of its error alone, apart from the pose's bias (the table's texture, the model). An
+// edge's offset at the corner has the bound 1 / (k w) over the stretch the extractor scans
+// (docs/crb.md); an estimator that finds each pixel run's two levels from its own pixels keeps the
+// share r of k (eval::level_nuisance_efficiency, over the every-pixel fit's band, +-3.5 px times
+// the blur's width where that is over a pixel). On the on-line frames of two scenarios the
+// every-pixel fit comes within 1.1-1.3 of that reduced bound (three noise seeds), and the scan lines
+// alone, which see about a third of the runs, scatter 1.5-1.7 times it. On a PCC image the fit is at
+// 1.3-1.9: the dark discs beside the fingertip edges. The runs next to a disc are not a step and
+// are left out. With discs of the plate's own shade, the same PCC images are as near as the on-line
+// frames.
+TEST(CornerEvaluation, TheEveryPixelFitScattersNearTheBoundLessTheLevels) {
+  struct Fit {
+    const char* name;
+    detect::CornerOptions options;
+    double var_sum = 0.0, reduced_sum = 0.0;
+    int edges = 0;
+  };
+  double every_pixel_online[2] = {}, scan_lines_online[2] = {};
+  int sc = 0;
+  for (const char* file : {"paper.yaml", "franka_d435.yaml"}) {
+    const Scenario scenario = load_scenario(std::string(SELFVIEW_SOURCE_DIR) + "/config/scenarios/" + file);
+    const double sigma_eff =
+        std::sqrt(scenario.imaging.psf_sigma_px * scenario.imaging.psf_sigma_px + 1.0 / 12.0);
+    const double half = 3.5 * std::max(1.0, sigma_eff);
+    for (const char* view : {"on-line", "PCC", "PCC, plain discs"}) {
+      const bool online = view[0] == 'o', plain = std::string(view).find("plain") != std::string::npos;
+      Scenario s = scenario;
+      if (plain) s.scene.disc_albedo = s.scene.plate_albedo;
+      sim::RenderOptions ro;
+      ro.supersamples = detect::CornerEvaluationOptions{}.supersamples;
+      const sim::SelfViewSimulator sim(s, ro);
+      // On-line frames with both fits on the same noisy images; PCC images with the every-pixel fit,
+      // as the off-line calibration runs it.
+      std::vector<Fit> fits = {{"every pixel", detect::offline_corner_options()}};
+      if (online) fits.push_back({"scan lines only", detect::CornerOptions{}});
+      std::mt19937_64 rng(41);
+      cv::RNG noise_rng(43);
+      constexpr int kFrames = 8, kDraws = 8;
+      for (int f = 0; f < kFrames; ++f) {
+        const auto d = sim.draw_disturbance(size_t(f) % s.cases.size(), rng);
+        const sim::Shot shot = online ? sim.online_shot(rng(), d) : sim.random_pcc_shot(rng, d);
+        cv::Mat expected;
+        const sim::Frame frame = sim.render(shot, nullptr, &expected);
+        const auto models = detect::corner_models(s, shot.cam_from_gripper);
+        std::optional<detect::ContactPlate> contact;
+        if (shot.has_plate)
+          contact = detect::ContactPlate{shot.cam_from_plate, s.plate.cols, s.plate.rows, s.plate.pitch_m,
+                                         0.5 * s.plate.disc_diameter_m};
+        cv::Mat sd(expected.size(), CV_32F);
+        for (int y = 0; y < sd.rows; ++y)
+          for (int x = 0; x < sd.cols; ++x)
+            sd.at<float>(y, x) = float(std::sqrt(sim::noise_variance(s.imaging, expected.at<float>(y, x))));
+        // Per fit, corner and edge: the fitted line's offset from the true corner along the true
+        // normal (ideal px) in every draw that found the corner, and the stretch it scanned.
+        std::vector<std::vector<std::array<std::vector<double>, 2>>> offsets(
+            fits.size(), std::vector<std::array<std::vector<double>, 2>>(models.size()));
+        std::vector<std::vector<detect::CornerQuality>> quality(fits.size(),
+                                                                std::vector<detect::CornerQuality>(models.size()));
+        cv::Mat img, noise(expected.size(), CV_32F);
+        for (int r = 0; r < kDraws; ++r) {
+          noise_rng.fill(noise, cv::RNG::NORMAL, 0.0, 1.0);
+          cv::Mat(expected + sd.mul(noise)).convertTo(img, CV_8U);  // rounded to the nearest, saturated
+          for (size_t q = 0; q < fits.size(); ++q) {
+            const auto obs = detect::extract_corners(img, s.camera, models, shot.cam_from_gripper, fits[q].options,
+                                                     contact ? &*contact : nullptr);
+            for (size_t k = 0; k < models.size(); ++k) {
+              if (!obs[k].visible || !frame.truth.corners[k].visible) continue;
+              const Eigen::Vector3d corner = shot.cam_from_gripper * models[k].in_gripper;
+              const Eigen::Vector2d ci = *project_ideal(s.camera, corner);
+              for (int e = 0; e < 2; ++e) {
+                const Eigen::Vector3d along = shot.cam_from_gripper.linear() * models[k].edge_dir[e];
+                const Eigen::Vector2d t = (*project_ideal(s.camera, corner + 0.002 * along) - ci).normalized();
+                Eigen::Matrix2d M;  // where the fitted line crosses the true normal through the true corner
+                M << Eigen::Vector2d(-t.y(), t.x()), -obs[k].quality.edge_dir[e];
+                offsets[q][k][size_t(e)].push_back(
+                    M.colPivHouseholderQr().solve(obs[k].quality.edge_point[e] - ci)(0));
+              }
+              quality[q][k] = obs[k].quality;
+            }
+          }
+        }
+        for (size_t q = 0; q < fits.size(); ++q)
+          for (size_t k = 0; k < models.size(); ++k) {
+            if (offsets[q][k][0].size() < size_t(kDraws)) continue;  // found in every draw
+            const auto ev = detect::corner_edge_evidence(s, expected, models[k], shot.cam_from_gripper);
+            ASSERT_TRUE(ev) << models[k].name;
+            for (int e = 0; e < 2; ++e) {
+              const eval::EdgeEvidence& edge = (*ev)[size_t(e)];
+              const double t0 = std::min(quality[q][k].span_px[e][0], edge.t1_px);
+              const double t1 = std::min(quality[q][k].span_px[e][1], edge.t1_px);
+              const double m0 = t1 - t0, m1 = (t1 * t1 - t0 * t0) / 2.0, m2 = (t1 * t1 * t1 - t0 * t0 * t0) / 3.0;
+              eval::EdgeBlur blur;
+              blur.psf_sigma_px = s.imaging.psf_sigma_px;
+              blur.normal = Eigen::Vector2d(-edge.dir.y(), edge.dir.x());
+              const double r = eval::level_nuisance_efficiency(blur, half);
+              const std::vector<double>& o = offsets[q][k][size_t(e)];
+              double mean = 0.0, var = 0.0;
+              for (const double x : o) mean += x / double(o.size());
+              for (const double x : o) var += (x - mean) * (x - mean) / double(o.size() - 1);
+              fits[q].var_sum += var;
+              fits[q].reduced_sum += 1.0 / (edge.information_per_px() * (m0 - m1 * m1 / m2) * r);
+              ++fits[q].edges;
+            }
+          }
+      }
+      for (const Fit& fit : fits) {
+        ASSERT_GE(fit.edges, 4 * kFrames) << file;
+        const double ratio = std::sqrt(fit.var_sum / fit.reduced_sum);
+        std::printf("[          ] %-17s %-16s %-15s %3d edges: scatter %.4f px, %.2f x the bound less the levels "
+                    "(%.4f px)\n",
+                    file, view, fit.name, fit.edges, std::sqrt(fit.var_sum / fit.edges), ratio,
+                    std::sqrt(fit.reduced_sum / fit.edges));
+        EXPECT_GT(ratio, 0.85) << file << ", " << view << ", " << fit.name;  // a bound, less the sampling error
+        const bool every = &fit == &fits[0];
+        EXPECT_LT(ratio, (online || plain) && every ? 1.45 : 2.2) << file << ", " << view << ", " << fit.name;
+        if (online) (every ? every_pixel_online : scan_lines_online)[sc] = ratio;
+      }
+    }
+    // The scan lines alone scatter more than the every-pixel fit (measured: by a quarter).
+    EXPECT_GT(scan_lines_online[sc], 1.15 * every_pixel_online[sc]) << file;
+    ++sc;
+  }
 }
 
 // The disc rows' bound, read from an expected image, is the circle's bound of the scenario's blur

@@ -51,31 +51,34 @@ std::optional<Step> step_at(const cv::Mat& expected, const Imaging& im, const Ei
 double plateau_px(const Imaging& im) { return 3.0 * im.psf_sigma_px + 0.5 * im.motion_blur_px + 1.5; }
 
 /// J (eval::line_spread_energy) of the scenario's blur across an edge, by
-/// the edge normal's direction: tabulated once per row at every degree (J
-/// changes smoothly with it; a direct call costs a quarter millisecond, and a
-/// plate view asks for thousands).
+/// the edge normal's direction at every degree, each computed when first
+/// asked for (J changes smoothly with the direction; a direct call costs a
+/// quarter millisecond, and a plate view asks for thousands).
 class SpreadTable {
  public:
   /// `im` must be the scenario's imaging (with the PSF that the renderer
   /// applies), not the simulator's exposure() (without it).
   explicit SpreadTable(const Imaging& im) {
-    eval::EdgeBlur b;
-    b.psf_sigma_px = im.psf_sigma_px;
-    b.motion_px = im.motion_blur_px;
-    b.motion_dir = Eigen::Vector2d(std::cos(im.motion_blur_angle_rad), std::sin(im.motion_blur_angle_rad));
-    for (int d = 0; d < 180; ++d) {
-      b.normal = Eigen::Vector2d(std::cos(d * M_PI / 180.0), std::sin(d * M_PI / 180.0));
-      j_[size_t(d)] = eval::line_spread_energy(b);
-    }
+    blur_.psf_sigma_px = im.psf_sigma_px;
+    blur_.motion_px = im.motion_blur_px;
+    blur_.motion_dir = Eigen::Vector2d(std::cos(im.motion_blur_angle_rad), std::sin(im.motion_blur_angle_rad));
+    j_.fill(-1.0);
   }
   double operator()(const Eigen::Vector2d& normal) const {
     double deg = std::atan2(normal.y(), normal.x()) * 180.0 / M_PI;  // the blur is symmetric: mod 180
     deg = std::fmod(deg + 360.0, 180.0);
-    return j_[size_t(std::lround(deg)) % 180];
+    const size_t d = size_t(std::lround(deg)) % 180;
+    if (j_[d] < 0.0) {
+      eval::EdgeBlur b = blur_;
+      b.normal = Eigen::Vector2d(std::cos(double(d) * M_PI / 180.0), std::sin(double(d) * M_PI / 180.0));
+      j_[d] = eval::line_spread_energy(b);
+    }
+    return j_[d];
   }
 
  private:
-  std::array<double, 180> j_{};
+  eval::EdgeBlur blur_;
+  mutable std::array<double, 180> j_{};
 };
 
 /// The evidence (eval/crb.h) of a fingertip corner's two edges in this frame,
@@ -365,6 +368,12 @@ std::vector<std::pair<std::string, Scenario>> finger_variants(const Scenario& s,
 }
 
 }  // namespace
+
+std::optional<std::array<eval::EdgeEvidence, 2>> corner_edge_evidence(const Scenario& s, const cv::Mat& expected_grey,
+                                                                      const CornerModel& m,
+                                                                      const Eigen::Isometry3d& cam_from_gripper) {
+  return corner_evidence(s, SpreadTable(s.imaging), expected_grey, m, cam_from_gripper);
+}
 
 eval::PointBound disc_centre_bound_in_image(const Scenario& s, const cv::Mat& expected_grey, const sim::Plane& plate,
                                             int col, int row) {

@@ -3,7 +3,9 @@
 // occlusion. `selfview evaluate SCENARIO --mode corners`.
 #pragma once
 
+#include <array>
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -89,6 +91,16 @@ struct CornerEvaluationOptions {
 /// auto-exposure, JPEG, defocus, motion blur), and PCC views (the fingers
 /// hide some discs and touch others).
 CornerEvaluation evaluate_corners(const Scenario& s, const CornerEvaluationOptions& options = {});
+
+/// The evidence (eval/crb.h) of a fingertip corner's two edges, read from a
+/// frame's expected linear image (the `expected_grey` of sim::expose) as the
+/// corner rows' bound reads it: each edge as `cam_from_gripper` images it,
+/// from the corner to the edge's end or the image border, with the mean
+/// information of its step at five points along it. nullopt when an edge
+/// shows no step there.
+std::optional<std::array<eval::EdgeEvidence, 2>> corner_edge_evidence(const Scenario& s, const cv::Mat& expected_grey,
+                                                                      const CornerModel& m,
+                                                                      const Eigen::Isometry3d& cam_from_gripper);
 
 /// The Cramér-Rao bound (eval/crb.h) on the image centre of disc (col, row)
 /// of `plate` (a scene's planes[0]), read from an expected linear image (the
