@@ -247,22 +247,23 @@ TEST(CornerEvaluation, TheEveryPixelFitScattersNearTheBoundLessTheLevels) {
         // normal (ideal px) in every draw that found the corner, and the stretch it scanned.
         std::vector<std::vector<std::array<std::vector<double>, 2>>> offsets(
             fits.size(), std::vector<std::array<std::vector<double>, 2>>(models.size()));
-        std::vector<std::vector<detect::CornerQuality>> quality(fits.size(),
-                                                                std::vector<detect::CornerQuality>(models.size()));
+        std::vector<std::vector<detect::CornerQuality>> quality(
+            fits.size(), std::vector<detect::CornerQuality>(models.size()));
         cv::Mat img, noise(expected.size(), CV_32F);
         for (int r = 0; r < kDraws; ++r) {
           noise_rng.fill(noise, cv::RNG::NORMAL, 0.0, 1.0);
           cv::Mat(expected + sd.mul(noise)).convertTo(img, CV_8U);  // rounded to the nearest, saturated
           for (size_t q = 0; q < fits.size(); ++q) {
-            const auto obs = detect::extract_corners(img, s.camera, models, shot.cam_from_gripper, fits[q].options,
-                                                     contact ? &*contact : nullptr);
+            const auto obs = detect::extract_corners(img, s.camera, models, shot.cam_from_gripper,
+                                                     fits[q].options, contact ? &*contact : nullptr);
             for (size_t k = 0; k < models.size(); ++k) {
               if (!obs[k].visible || !frame.truth.corners[k].visible) continue;
               const Eigen::Vector3d corner = shot.cam_from_gripper * models[k].in_gripper;
               const Eigen::Vector2d ci = *project_ideal(s.camera, corner);
               for (int e = 0; e < 2; ++e) {
                 const Eigen::Vector3d along = shot.cam_from_gripper.linear() * models[k].edge_dir[e];
-                const Eigen::Vector2d t = (*project_ideal(s.camera, corner + 0.002 * along) - ci).normalized();
+                const Eigen::Vector2d t =
+                    (*project_ideal(s.camera, corner + 0.002 * along) - ci).normalized();
                 Eigen::Matrix2d M;  // where the fitted line crosses the true normal through the true corner
                 M << Eigen::Vector2d(-t.y(), t.x()), -obs[k].quality.edge_dir[e];
                 offsets[q][k][size_t(e)].push_back(
@@ -281,7 +282,8 @@ TEST(CornerEvaluation, TheEveryPixelFitScattersNearTheBoundLessTheLevels) {
               const eval::EdgeEvidence& edge = (*ev)[size_t(e)];
               const double t0 = std::min(quality[q][k].span_px[e][0], edge.t1_px);
               const double t1 = std::min(quality[q][k].span_px[e][1], edge.t1_px);
-              const double m0 = t1 - t0, m1 = (t1 * t1 - t0 * t0) / 2.0, m2 = (t1 * t1 * t1 - t0 * t0 * t0) / 3.0;
+              const double m0 = t1 - t0, m1 = (t1 * t1 - t0 * t0) / 2.0;
+              const double m2 = (t1 * t1 * t1 - t0 * t0 * t0) / 3.0;
               eval::EdgeBlur blur;
               blur.psf_sigma_px = s.imaging.psf_sigma_px;
               blur.normal = Eigen::Vector2d(-edge.dir.y(), edge.dir.x());
@@ -299,11 +301,12 @@ TEST(CornerEvaluation, TheEveryPixelFitScattersNearTheBoundLessTheLevels) {
       for (const Fit& fit : fits) {
         ASSERT_GE(fit.edges, 4 * kFrames) << file;
         const double ratio = std::sqrt(fit.var_sum / fit.reduced_sum);
-        std::printf("[          ] %-17s %-16s %-15s %3d edges: scatter %.4f px, %.2f x the bound less the levels "
-                    "(%.4f px)\n",
+        std::printf("[          ] %-17s %-16s %-15s %3d edges: scatter %.4f px, %.2f x the bound less the "
+                    "levels (%.4f px)\n",
                     file, view, fit.name, fit.edges, std::sqrt(fit.var_sum / fit.edges), ratio,
                     std::sqrt(fit.reduced_sum / fit.edges));
-        EXPECT_GT(ratio, 0.85) << file << ", " << view << ", " << fit.name;  // a bound, less the sampling error
+        // A bound, less the sampling error.
+        EXPECT_GT(ratio, 0.85) << file << ", " << view << ", " << fit.name;
         const bool every = &fit == &fits[0];
         EXPECT_LT(ratio, (online || plain) && every ? 1.45 : 2.2) << file << ", " << view << ", " << fit.name;
         if (online) (every ? every_pixel_online : scan_lines_online)[sc] = ratio;

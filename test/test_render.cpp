@@ -42,6 +42,21 @@ Eigen::Isometry3d facing(double z) {
   return T;
 }
 
+/// A dark box face (albedo 0.2, covering box x < 0 and |y| < 0.2 m) before a bright plane (0.8) that
+/// faces the camera at depth z, in ambient light alone: a straight edge of known grey levels.
+Scene box_before_plane(const Eigen::Isometry3d& cam_from_box, double z) {
+  Scene sc;
+  sc.lighting.ambient = 1.0;
+  sc.planes.push_back(uniform_plane(facing(z), 0.8f));
+  Box box;
+  box.cam_from_box = cam_from_box;
+  box.lo << -0.2, -0.2, 0.0;
+  box.hi << 0.0, 0.2, 0.01;
+  for (float& a : box.albedo) a = 0.2f;
+  sc.boxes.push_back(box);
+  return sc;
+}
+
 }  // namespace
 
 TEST(Render, GroundTruthAgreesWithTheCameraModelsRays) {
@@ -141,16 +156,11 @@ struct EdgeRows {
 
 EdgeRows measure_edge(const CameraModel& cam, const RenderOptions& options) {
   const Renderer r(cam, options);
-  Scene sc;
-  sc.lighting.ambient = 1.0;
-  sc.planes.push_back(uniform_plane(facing(0.2), 0.8f));
-  Box box;
-  box.cam_from_box.linear() = Eigen::AngleAxisd(10.0 * M_PI / 180.0, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-  box.cam_from_box.translation() << 0.005, 0.0, 0.1;
-  box.lo << -0.2, -0.2, 0.0;
-  box.hi << 0.0, 0.2, 0.01;
-  for (float& a : box.albedo) a = 0.2f;
-  sc.boxes.push_back(box);
+  Eigen::Isometry3d cam_from_box = Eigen::Isometry3d::Identity();
+  cam_from_box.linear() = Eigen::AngleAxisd(10.0 * M_PI / 180.0, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  cam_from_box.translation() << 0.005, 0.0, 0.1;
+  const Scene sc = box_before_plane(cam_from_box, 0.2);
+  const Box& box = sc.boxes[0];
   std::vector<float> rad;
   r.render(sc, &rad);
   // Through the optical blur too: a symmetric PSF moves no straight edge.
@@ -245,16 +255,9 @@ TEST(Render, ThePsfActsBeforePixelIntegrationSoAnEdgesProfileIsTheSameAtEverySub
   double worst = 0.0, worst_after = 0.0;
   for (int j : {0, 5, 11, 17, 23, 29}) {
     const double edge_u = 80.0 - 0.5 + double(j) / n;  // between lattice columns: exact coverage
-    Scene sc;
-    sc.lighting.ambient = 1.0;
-    sc.planes.push_back(uniform_plane(facing(z), 0.8f));
-    Box box;  // dark box face at depth z - 1 mm, covering x < edge
+    // The dark box face at depth z - 1 mm, covering x < edge.
     const double zb = z - 0.001, x_edge = (edge_u - cam.cx) / cam.fx * zb;
-    box.cam_from_box.translation() << x_edge, 0.0, zb;
-    box.lo << -0.2, -0.2, 0.0;
-    box.hi << 0.0, 0.2, 0.01;
-    for (float& a : box.albedo) a = 0.2f;
-    sc.boxes.push_back(box);
+    const Scene sc = box_before_plane(facing(zb) * Eigen::Translation3d(x_edge, 0.0, 0.0), z);
     std::vector<float> rad, rad_box;
     r.render(sc, &rad);
     r_box.render(sc, &rad_box);
@@ -420,16 +423,9 @@ TEST(Render, AnEdgeAlignedWithThePixelGridIsAsExactAsTheLattice) {
     double worst = 0.0;
     for (const double p : phases) {
       const double edge_u = 31.5 + p;  // the box covers u < edge_u
-      Scene sc;
-      sc.lighting.ambient = 1.0;
-      sc.planes.push_back(uniform_plane(facing(z), 0.8f));
-      Box box;
       const double zb = z - 0.001;
-      box.cam_from_box.translation() << (edge_u - cam.cx) / cam.fx * zb, 0.0, zb;
-      box.lo << -0.2, -0.2, 0.0;
-      box.hi << 0.0, 0.2, 0.01;
-      for (float& a : box.albedo) a = 0.2f;
-      sc.boxes.push_back(box);
+      const Scene sc =
+          box_before_plane(facing(zb) * Eigen::Translation3d((edge_u - cam.cx) / cam.fx * zb, 0.0, 0.0), z);
       std::vector<float> rad;
       r.render(sc, &rad);
       // The bright plane covers u > edge_u: the coverage summed over the row's pixels 24..40 is
@@ -442,8 +438,8 @@ TEST(Render, AnEdgeAlignedWithThePixelGridIsAsExactAsTheLattice) {
     return worst;
   };
   const double coarse = worst_offset(RenderOptions{}.supersamples), fine = worst_offset(233);
-  std::printf("[          ] an edge along the pixel grid, worst offset over 40 phases: %.4f px at %d samples, "
-              "%.4f px at 233\n",
+  std::printf("[          ] an edge along the pixel grid, worst offset over 40 phases: %.4f px at %d "
+              "samples, %.4f px at 233\n",
               coarse, RenderOptions{}.supersamples, fine);
   EXPECT_GT(coarse, 0.008);  // 1/(2 N) = 0.0147 for N = 34
   EXPECT_LT(fine, 0.003);    // 1/(2 N) = 0.0021

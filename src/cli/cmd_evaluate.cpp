@@ -124,8 +124,8 @@ SELFVIEW_CLI_COMMAND(evaluate) {
   c->add_option("--trials", a->trials, "trials per case (overrides the file)")->check(CLI::PositiveNumber);
   c->add_option("--seed", a->seed, "random seed (overrides the file)");
   c->add_option("--supersamples", a->supersamples,
-                   "corners: the renderer's samples per edge pixel, a Fibonacci number (default 233; the renderer's "
-                   "own default, 34, leaves an edge's truth about 1/80 px off)")
+                   "corners: the renderer's samples per edge pixel, a Fibonacci number (default 233; the "
+                   "renderer's own default, 34, leaves an edge's truth about 1/80 px off)")
       ->check(CLI::PositiveNumber);
   c->add_option("--sigma-px", a->sigma, "corner noise in pixels (overrides the file)")
       ->check(CLI::NonNegativeNumber);

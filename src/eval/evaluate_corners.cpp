@@ -53,7 +53,8 @@ double plateau_px(const Imaging& im) { return 3.0 * im.psf_sigma_px + 0.5 * im.m
 /// J (eval::line_spread_energy) of the scenario's blur across an edge, by
 /// the edge normal's direction at every degree, each computed when first
 /// asked for (J changes smoothly with the direction; a direct call costs a
-/// quarter millisecond, and a plate view asks for thousands).
+/// quarter millisecond, and a plate view asks for thousands). One per thread:
+/// a lookup may fill it.
 class SpreadTable {
  public:
   /// `im` must be the scenario's imaging (with the PSF that the renderer
@@ -61,7 +62,8 @@ class SpreadTable {
   explicit SpreadTable(const Imaging& im) {
     blur_.psf_sigma_px = im.psf_sigma_px;
     blur_.motion_px = im.motion_blur_px;
-    blur_.motion_dir = Eigen::Vector2d(std::cos(im.motion_blur_angle_rad), std::sin(im.motion_blur_angle_rad));
+    blur_.motion_dir =
+        Eigen::Vector2d(std::cos(im.motion_blur_angle_rad), std::sin(im.motion_blur_angle_rad));
     j_.fill(-1.0);
   }
   double operator()(const Eigen::Vector2d& normal) const {
@@ -369,9 +371,9 @@ std::vector<std::pair<std::string, Scenario>> finger_variants(const Scenario& s,
 
 }  // namespace
 
-std::optional<std::array<eval::EdgeEvidence, 2>> corner_edge_evidence(const Scenario& s, const cv::Mat& expected_grey,
-                                                                      const CornerModel& m,
-                                                                      const Eigen::Isometry3d& cam_from_gripper) {
+std::optional<std::array<eval::EdgeEvidence, 2>>
+corner_edge_evidence(const Scenario& s, const cv::Mat& expected_grey, const CornerModel& m,
+                     const Eigen::Isometry3d& cam_from_gripper) {
   return corner_evidence(s, SpreadTable(s.imaging), expected_grey, m, cam_from_gripper);
 }
 
@@ -422,7 +424,8 @@ CornerEvaluation evaluate_corners(const Scenario& s, const CornerEvaluationOptio
       const double frontward = corner->in_gripper.y() > 0.0 ? -1.0 : 1.0;
       v.scene.object_centre_in_gripper_m =
           corner->in_gripper + Eigen::Vector3d(inward * 0.007, frontward * 0.25 * D, -0.016);
-      ev.rows.push_back(run(v, "on-line, a corner occluded", true, Prediction::kTrue, n, o.seed + 4, o.supersamples));
+      ev.rows.push_back(
+          run(v, "on-line, a corner occluded", true, Prediction::kTrue, n, o.seed + 4, o.supersamples));
     }
   }
   {
@@ -432,7 +435,8 @@ CornerEvaluation evaluate_corners(const Scenario& s, const CornerEvaluationOptio
     // is the texture's share of the error.
     Scenario v = s;
     v.scene.table_texture = 0.0;
-    ev.rows.push_back(run(v, "on-line, true pose, plain table", true, Prediction::kTrue, n, o.seed, o.supersamples));
+    ev.rows.push_back(
+        run(v, "on-line, true pose, plain table", true, Prediction::kTrue, n, o.seed, o.supersamples));
   }
   return ev;
 }

@@ -98,9 +98,9 @@ CornerEvaluation evaluate_corners(const Scenario& s, const CornerEvaluationOptio
 /// from the corner to the edge's end or the image border, with the mean
 /// information of its step at five points along it. nullopt when an edge
 /// shows no step there.
-std::optional<std::array<eval::EdgeEvidence, 2>> corner_edge_evidence(const Scenario& s, const cv::Mat& expected_grey,
-                                                                      const CornerModel& m,
-                                                                      const Eigen::Isometry3d& cam_from_gripper);
+std::optional<std::array<eval::EdgeEvidence, 2>>
+corner_edge_evidence(const Scenario& s, const cv::Mat& expected_grey, const CornerModel& m,
+                     const Eigen::Isometry3d& cam_from_gripper);
 
 /// The Cramér-Rao bound (eval/crb.h) on the image centre of disc (col, row)
 /// of `plate` (a scene's planes[0]), read from an expected linear image (the
