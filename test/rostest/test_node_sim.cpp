@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <mutex>
@@ -69,6 +70,17 @@ struct Recorder {
   int count_truth(double a, double b) {
     std::lock_guard<std::mutex> l(m);
     return static_cast<int>(std::count_if(truth_stamps.begin(), truth_stamps.end(), [&](double s) { return s >= a && s < b; }));
+  }
+  /// The tf stamps in [a, b) of no frame: no truth transform has that stamp (the simulated camera
+  /// sends one for each frame, with the frame's stamp).
+  std::vector<double> tf_without_frame(double a, double b) {
+    std::lock_guard<std::mutex> l(m);
+    std::vector<double> out;
+    for (const double s : tf_stamps)
+      if (s >= a && s < b && std::none_of(truth_stamps.begin(), truth_stamps.end(),
+                                          [&](double t) { return std::abs(t - s) < 1e-6; }))
+        out.push_back(s);
+    return out;
   }
   int last_diag_level(double after) {
     std::lock_guard<std::mutex> l(m);
@@ -208,7 +220,13 @@ TEST_F(NodeSim, RateDirectionAndDisturbances) {
 TEST_F(NodeSim, SourceStopsAndRecovers) {
   // --- the camera stops at 10 s for 2 s ---------------------------------------
   wait_until(11.5);
-  EXPECT_EQ(rec_->count_tf(t0_ + 10.05, t0_ + 11.5), 0) << "tf sent without frames";
+  // A frame's stamp is when its render ends. On a loaded machine the last frames before the
+  // stop (timeline time under 10 s) end their render a little after it, and are measured and sent
+  // with their stamp there. Every tf is of a frame, and only those few frames are in the stop.
+  const std::vector<double> orphans = rec_->tf_without_frame(t0_ + 10.0, t0_ + 11.5);
+  EXPECT_TRUE(orphans.empty()) << "tf sent without frames: " << orphans.size() << ", the first at "
+                               << (orphans.empty() ? 0.0 : orphans[0] - t0_) << " s";
+  EXPECT_LE(rec_->count_truth(t0_ + 10.05, t0_ + 11.5), 3) << "the camera did not stop";
   EXPECT_EQ(rec_->last_diag_level(ros::Time::now().toSec() - 0.6), diagnostic_msgs::DiagnosticStatus::ERROR);
   wait_until(13.5);
   EXPECT_GE(rec_->count_tf(t0_ + 12.5, t0_ + 13.5), static_cast<int>(min_tf_fraction() * kFps) - 1) << "no recovery";
