@@ -173,6 +173,11 @@ TEST(CornerBound, MatchesItsClosedForms) {
   EXPECT_NEAR(c.cov_px2(0, 0), 4.0 / (k * 30.0), 1e-12);
   EXPECT_NEAR(c.cov_px2(1, 1), 4.0 / (k * 30.0), 1e-12);
   EXPECT_NEAR(c.cov_px2(0, 1), 0.0, 1e-15);
+  // Each edge alone: k L / 4 about its offset at the corner; a stretch [t0, t1] off the corner pins it
+  // less than [0, t1]; an empty stretch, nothing.
+  EXPECT_NEAR(se::edge_offset_information(a), k * 30.0 / 4.0, 1e-12);
+  EXPECT_LT(se::edge_offset_information(evidence(0.0, 3.0, 30.0, ph)), se::edge_offset_information(a));
+  EXPECT_EQ(se::edge_offset_information(evidence(0.0, 5.0, 5.0, ph)), 0.0);
   // Longer edges, more contrast, less noise: a smaller bound; a sharper angle: a larger one.
   EXPECT_LT(se::corner_bound(evidence(0.0, 0.0, 60.0, ph), evidence(M_PI / 2, 0.0, 60.0, ph)).rms_px, c.rms_px);
   EXPECT_GT(se::corner_bound(a, evidence(0.3, 0.0, 30.0, ph)).rms_px, c.rms_px);

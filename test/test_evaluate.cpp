@@ -279,11 +279,10 @@ TEST(CornerEvaluation, TheEveryPixelFitScattersNearTheBoundLessTheLevels) {
             const auto ev = detect::corner_edge_evidence(s, expected, models[k], shot.cam_from_gripper);
             ASSERT_TRUE(ev) << models[k].name;
             for (int e = 0; e < 2; ++e) {
-              const eval::EdgeEvidence& edge = (*ev)[size_t(e)];
-              const double t0 = std::min(quality[q][k].span_px[e][0], edge.t1_px);
-              const double t1 = std::min(quality[q][k].span_px[e][1], edge.t1_px);
-              const double m0 = t1 - t0, m1 = (t1 * t1 - t0 * t0) / 2.0;
-              const double m2 = (t1 * t1 * t1 - t0 * t0 * t0) / 3.0;
+              eval::EdgeEvidence edge = (*ev)[size_t(e)];  // over the stretch the extractor scanned
+              const double len = edge.t1_px;
+              edge.t0_px = std::min(quality[q][k].span_px[e][0], len);
+              edge.t1_px = std::min(quality[q][k].span_px[e][1], len);
               eval::EdgeBlur blur;
               blur.psf_sigma_px = s.imaging.psf_sigma_px;
               blur.normal = Eigen::Vector2d(-edge.dir.y(), edge.dir.x());
@@ -293,7 +292,7 @@ TEST(CornerEvaluation, TheEveryPixelFitScattersNearTheBoundLessTheLevels) {
               for (const double x : o) mean += x / double(o.size());
               for (const double x : o) var += (x - mean) * (x - mean) / double(o.size() - 1);
               fits[q].var_sum += var;
-              fits[q].reduced_sum += 1.0 / (edge.information_per_px() * (m0 - m1 * m1 / m2) * r);
+              fits[q].reduced_sum += 1.0 / (eval::edge_offset_information(edge) * r);
               ++fits[q].edges;
             }
           }

@@ -104,17 +104,22 @@ double EdgeEvidence::information_per_px() const {
   return contrast_grey * contrast_grey * spread_energy / noise_var_grey2;
 }
 
+double edge_offset_information(const EdgeEvidence& e) {
+  const double t0 = std::max(0.0, e.t0_px), t1 = e.t1_px;
+  const double k = e.information_per_px();
+  if (!(t1 > t0) || !(k > 0.0) || !std::isfinite(k)) return 0.0;
+  const double m0 = t1 - t0, m1 = 0.5 * (t1 * t1 - t0 * t0), m2 = (t1 * t1 * t1 - t0 * t0 * t0) / 3.0;
+  return k * (m0 - m1 * m1 / m2);  // the edge's turn eliminated
+}
+
 PointBound corner_bound(const EdgeEvidence& a, const EdgeEvidence& b) {
   Eigen::Matrix2d F = Eigen::Matrix2d::Zero();
   for (const EdgeEvidence* e : {&a, &b}) {
-    const double t0 = std::max(0.0, e->t0_px), t1 = e->t1_px;
-    const double k = e->information_per_px();
-    if (!(t1 > t0) || !(k > 0.0) || !std::isfinite(k)) continue;
-    const double m0 = t1 - t0, m1 = 0.5 * (t1 * t1 - t0 * t0), m2 = (t1 * t1 * t1 - t0 * t0 * t0) / 3.0;
-    const double w = m0 - m1 * m1 / m2;  // the edge's turn eliminated
+    const double kw = edge_offset_information(*e);
+    if (!(kw > 0.0)) continue;
     const Eigen::Vector2d d = e->dir.normalized();
     const Eigen::Vector2d nrm(-d.y(), d.x());
-    F += k * w * nrm * nrm.transpose();
+    F += kw * nrm * nrm.transpose();
   }
   return from_information(F);
 }

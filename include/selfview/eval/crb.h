@@ -73,6 +73,12 @@ struct PointBound {
   bool finite = false;
 };
 
+/// The information (1/px^2) an edge's pixels give about its offset at the
+/// corner (t = 0) once its turn about the corner is eliminated: k w with
+/// w = m0 - m1^2 / m2 over [max(0, t0), t1] (see corner_bound). 0 for an
+/// empty stretch or no step. 1 / this is the bound on the offset's variance.
+double edge_offset_information(const EdgeEvidence& e);
+
 /// The bound on a corner found as the intersection of two straight lines,
 /// each fitted (offset and direction) to its edge's pixels. A shift dp of the
 /// corner and a turn dtheta of edge e about it move that edge, at distance t
