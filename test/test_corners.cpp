@@ -13,6 +13,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <random>
 
@@ -839,6 +840,48 @@ TEST(Corners, BadImagesAreRejectedClearly) {
                std::invalid_argument);
   EXPECT_THROW(extract_corners(cv::Mat(576, 768, CV_32F), paper().camera, models, paper().mount.cam_from_gripper()),
                std::invalid_argument);
+  for (const double half : {0.5, std::numeric_limits<double>::quiet_NaN()}) {
+    CornerOptions o;
+    o.pixel_fit_half_px = half;
+    try {
+      extract_corners(cv::Mat(576, 768, CV_8U, cv::Scalar(128)), paper().camera, models,
+                      paper().mount.cam_from_gripper(), o);
+      ADD_FAILURE() << "pixel_fit_half_px " << half << " accepted";
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find("pixel_fit_half_px"), std::string::npos) << e.what();
+    }
+  }
+}
+
+// Each edge reports the band its intersected line was fitted to: the scan lines' step fits' span, or
+// the every-pixel fit's band of CornerOptions::pixel_fit_half_px, at the paper's nominal blur (where
+// neither is widened) exactly those.
+TEST(Corners, ReportTheBandEachLineWasFittedTo) {
+  const SelfViewSimulator sim(paper());
+  std::mt19937_64 rng(71);
+  const Shot shot = sim.online_shot(rng(), sim.draw_disturbance(0, rng));
+  const Frame f = sim.render(shot);
+  const auto models = corner_models(paper(), shot.cam_from_gripper);
+  CornerOptions scan_lines, every_pixel;
+  every_pixel.pixel_line_fit = true;
+  every_pixel.pixel_fit_half_px = 5.0;
+  int every = 0, edges = 0;
+  for (const CornerOptions& o : {scan_lines, every_pixel}) {
+    const auto obs = extract_corners(f.image, paper().camera, models, shot.cam_from_gripper, o);
+    for (const CornerObservation& ob : obs) {
+      if (!ob.visible) continue;
+      for (const double h : ob.quality.band_half_px) {
+        if (!o.pixel_line_fit) {
+          EXPECT_DOUBLE_EQ(h, 3.5) << ob.name;
+        } else {
+          EXPECT_TRUE(h == 3.5 || h == 5.0) << ob.name << ": " << h;  // 3.5 where the scan lines' line stood
+          every += h == 5.0, ++edges;
+        }
+      }
+    }
+  }
+  EXPECT_GE(every, edges - 1);
+  EXPECT_GE(edges, 10);
 }
 
 TEST(Cli, DetectPlateAndCornersWriteJson) {

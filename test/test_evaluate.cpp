@@ -194,8 +194,8 @@ TEST(CornerEvaluation, ReportsCornersAndDiscsAgainstTheTruth) {
 // noise's part of its error alone, apart from the pose's bias (the table's texture, the model). An
 // edge's offset at the corner has the bound 1 / (k w) over the stretch the extractor scans
 // (docs/crb.md); an estimator that finds each pixel run's two levels from its own pixels keeps the
-// share r of k (eval::level_nuisance_efficiency, over the every-pixel fit's band, +-3.5 px times
-// the blur's width where that is over a pixel). On the on-line frames of two scenarios the
+// share r of k (eval::level_nuisance_efficiency over the band the edge's line was fitted to,
+// CornerQuality::band_half_px: +-3.5 px, times the blur's scale for a blurrier edge). On the on-line frames of two scenarios the
 // every-pixel fit comes within 1.1-1.3 of that reduced bound (three noise seeds), and the scan lines
 // alone, which see about a third of the runs, scatter 1.5-1.7 times it. On a PCC image the fit is at
 // 1.3-1.9: the dark discs beside the fingertip edges. The runs next to a disc are not a step and
@@ -212,9 +212,6 @@ TEST(CornerEvaluation, TheEveryPixelFitScattersNearTheBoundLessTheLevels) {
   int sc = 0;
   for (const char* file : {"paper.yaml", "franka_d435.yaml"}) {
     const Scenario scenario = load_scenario(std::string(SELFVIEW_SOURCE_DIR) + "/config/scenarios/" + file);
-    const double sigma_eff =
-        std::sqrt(scenario.imaging.psf_sigma_px * scenario.imaging.psf_sigma_px + 1.0 / 12.0);
-    const double half = 3.5 * std::max(1.0, sigma_eff);
     for (const char* view : {"on-line", "PCC", "PCC, plain discs"}) {
       const bool online = view[0] == 'o', plain = std::string(view).find("plain") != std::string::npos;
       Scenario s = scenario;
@@ -286,7 +283,9 @@ TEST(CornerEvaluation, TheEveryPixelFitScattersNearTheBoundLessTheLevels) {
               eval::EdgeBlur blur;
               blur.psf_sigma_px = s.imaging.psf_sigma_px;
               blur.normal = Eigen::Vector2d(-edge.dir.y(), edge.dir.x());
-              const double r = eval::level_nuisance_efficiency(blur, half);
+              // The levels' share of the pixels within the band the line was fitted to.
+              ASSERT_GT(quality[q][k].band_half_px[e], 0.0);
+              const double r = eval::level_nuisance_efficiency(blur, quality[q][k].band_half_px[e]);
               const std::vector<double>& o = offsets[q][k][size_t(e)];
               double mean = 0.0, var = 0.0;
               for (const double x : o) mean += x / double(o.size());

@@ -226,6 +226,7 @@ Attempt attempt(const cv::Mat& img, const CameraModel& cam, const Eigen::Vector2
     near = std::max(near, o.near_px * blur.blur_scale);
     const ScanPattern fine{near, far, step, o.middle_step_factor};
     at.q.span_px[k][0] = near, at.q.span_px[k][1] = far;
+    at.q.band_half_px[k] = o.step_fit ? kStepFitHalfPx * blur.blur_scale : kCentroidHalfPx;
     // Second pass: the strongest peak within +-1.5 px of the RANSAC line on
     // each scan line, for the robust least-squares fit below.
     if (const auto first = fit_line(pts, 2, false)) {
@@ -296,7 +297,7 @@ Attempt attempt(const cv::Mat& img, const CameraModel& cam, const Eigen::Vector2
       // points (fit_edge_pixels); where that fit fails, the scan lines' line stands.
       EdgeBand band;
       band.centre = centre, band.d = d, band.near = near, band.far = far;
-      band.half = 3.5 * blur.blur_scale, band.clear = flank_inner;
+      band.half = o.pixel_fit_half_px * blur.blur_scale, band.clear = flank_inner;
       band.avoid.push_back(dir[1 - k]);
       if (side) band.avoid.push_back(*side);
       const Eigen::Vector2d ln(-line->dir.y(), line->dir.x());
@@ -317,7 +318,7 @@ Attempt attempt(const cv::Mat& img, const CameraModel& cam, const Eigen::Vector2
           const Eigen::Vector2d on_scan = line->point + line->dir.dot(q - line->point) * line->dir;
           agrees = agrees && std::abs(fn.dot(on_scan - f->point)) <= 3.0 * std::sqrt(offset_variance(*line, on_scan));
         }
-        if (agrees) lines[k].point = f->point, lines[k].dir = f->dir;
+        if (agrees) lines[k].point = f->point, lines[k].dir = f->dir, at.q.band_half_px[k] = band.half;
       }
     }
   }
@@ -371,6 +372,9 @@ void check_inputs(const cv::Mat& gray, const CornerOptions& o) {
   if (gray.type() != CV_8UC1) throw std::invalid_argument("corners: expected an 8-bit grey image");
   if (!(o.gamma > 0.0 && std::isfinite(o.gamma)))
     throw std::invalid_argument("corners: gamma must be positive, got " + std::to_string(o.gamma));
+  if (!(o.pixel_fit_half_px >= 1.0 && std::isfinite(o.pixel_fit_half_px)))
+    throw std::invalid_argument("corners: pixel_fit_half_px must be at least 1 px, got " +
+                                std::to_string(o.pixel_fit_half_px));
 }
 
 bool predict(const CameraModel& cam, const CornerModel& m, const Eigen::Isometry3d& T, Eigen::Vector2d* c,

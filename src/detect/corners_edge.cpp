@@ -172,10 +172,10 @@ std::vector<Peak> scan_runs(const cv::Mat& img, const CameraModel& cam, const Ei
   // is the cosine between the run and the edge normal (>= 0.707).
   const double sn = columns ? n.y() : n.x(), cn = std::abs(sn);
   const double flank_outer = flank_inner + kFlankSpanPx;
-  // The fit spans the blurred step and its flat shoulders: +-3.5 px across an edge of the nominal blur,
-  // blur_scale times that across a blurrier one; the isolation distance, the fit's starting width and
-  // how far it may move from the gradient peak scale with it too.
-  const int half_fit = std::max(3, int(std::lround(3.5 * blur_scale / cn)));
+  // The fit spans the blurred step and its flat shoulders: +-kStepFitHalfPx across an edge of the
+  // nominal blur, blur_scale times that across a blurrier one; the isolation distance, the fit's
+  // starting width and how far it may move from the gradient peak scale with it too.
+  const int half_fit = std::max(3, int(std::lround(kStepFitHalfPx * blur_scale / cn)));
   const int f0 = int(std::ceil(flank_inner / cn)), f1 = std::max(f0, int(std::floor(flank_outer / cn)));
   const int reach = std::max(f1, half_fit) + 1;
   std::vector<Peak> peaks;

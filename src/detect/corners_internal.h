@@ -87,6 +87,9 @@ struct Peak {
 // max(kFlankInnerPx, kFlankWidths x the edge's blur width) for kFlankSpanPx.
 constexpr double kFlankInnerPx = 2.5, kFlankSpanPx = 1.0, kFlankWidths = 2.5;
 constexpr double kCentroidHalfPx = 2.5;  // the gradient centroid's half-window
+/// A scan line's step fit spans the blurred step and its flat shoulders, this far either side of the edge
+/// at the nominal blur (blur_scale times it for a blurrier edge).
+constexpr double kStepFitHalfPx = 3.5;
 // Gradient maxima on one scan line are one step's when the gradient between them stays above this
 // fraction of the lower: two steps 3 widths (standard deviations of their blur) apart dip to 0.64.
 constexpr double kSamePeakValley = 0.7;

@@ -156,6 +156,11 @@ struct CornerOptions {
   /// (offline_corner_options). The checks and the predicted covariance
   /// (CornerQuality) stay those of the scan-line fit.
   bool pixel_line_fit = false;
+  /// With pixel_line_fit: the band's half-width across the edge at the nominal blur (blur_scale times
+  /// it for a blurrier edge; CornerQuality::band_half_px). Each run's level and step height come from
+  /// the band's pixels, so a wider band keeps more of the offset's information (docs/crb.md, what the
+  /// levels cost) but reaches farther onto the table's texture and the finger's shading.
+  double pixel_fit_half_px = 3.5;
   /// The camera's encoding gamma: a pixel is 255 (linear / 255)^(1 / gamma)
   /// (scenario.h ImagingModel::gamma); 1 = linear. The step fit models a
   /// blurred step in linear light, so it fits the pixels mapped back through
@@ -221,6 +226,11 @@ struct CornerQuality {
   /// (CornerOptions::near_px, wider at an acute corner or for a blurrier
   /// edge, to far_px or 2 px before the edge's end).
   double span_px[2][2] = {{0.0, 0.0}, {0.0, 0.0}};
+  /// How far either side of each edge the pixels its line was fitted to reach, px across it: the
+  /// every-pixel fit's band (CornerOptions::pixel_fit_half_px, scaled with the blur) where that line
+  /// is the one intersected, else the scan lines' step fits' span. Each run's two levels are found
+  /// within it.
+  double band_half_px[2] = {0.0, 0.0};
   double angle_deg = 0.0;              ///< between the two edges
   double gradient = 0.0;               ///< mean edge strength, grey levels per pixel
   double offset_px = 0.0;              ///< distance from the prediction
