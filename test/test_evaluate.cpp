@@ -146,6 +146,38 @@ TEST(Cli, EvaluateWritesJsonAtomicallyAndReportsBadInput) {
 // ---------------------------------------------------------------- the corner evaluation (evaluate --mode corners)
 namespace corner_eval {
 using namespace selfview::detect;
+// The every-pixel fit's band reaches the rows that run that fit, the PCC rows, and no others; the
+// command line refuses a band under a pixel, naming the option.
+TEST(CornerEvaluation, TheEveryPixelBandReachesThePccRows) {
+  CornerEvaluationOptions o;
+  o.frames = 2;
+  o.seed = 33;
+  o.degradation = false;
+  o.supersamples = 34;
+  CornerEvaluationOptions wide = o;
+  wide.pixel_fit_half_px = 6.0;
+  const CornerEvaluation a = evaluate_corners(paper(), o), b = evaluate_corners(paper(), wide);
+  ASSERT_EQ(a.rows.size(), b.rows.size());
+  for (size_t i = 0; i < a.rows.size(); ++i) {
+    const bool pcc = a.rows[i].label.rfind("PCC", 0) == 0;
+    EXPECT_EQ(a.rows[i].found, b.rows[i].found) << a.rows[i].label;
+    if (pcc) {
+      EXPECT_NE(a.rows[i].rms_px, b.rows[i].rms_px) << a.rows[i].label;
+    } else {
+      EXPECT_EQ(a.rows[i].rms_px, b.rows[i].rms_px) << a.rows[i].label;
+    }
+  }
+  namespace fs = std::filesystem;
+  const std::string err = (fs::path(::testing::TempDir()) / "selfview_band_err.txt").string();
+  EXPECT_NE(std::system((std::string(SELFVIEW_CLI) + " evaluate " + kPaper +
+                         " --mode corners --pixel-fit-half 0.5 --quiet > /dev/null 2> " + err)
+                            .c_str()),
+            0);
+  std::ifstream e(err);
+  const std::string msg((std::istreambuf_iterator<char>(e)), {});
+  EXPECT_NE(msg.find("--pixel-fit-half"), std::string::npos) << msg;
+}
+
 TEST(CornerEvaluation, ReportsCornersAndDiscsAgainstTheTruth) {
   CornerEvaluationOptions o;
   o.frames = 3;

@@ -1,7 +1,7 @@
 // The test bench's commands: the evaluations and the sweep (src/eval/). A build
 // without the evaluations (SELFVIEW_BUILD_EVALUATIONS off) leaves this file out.
 //   selfview evaluate SCENARIO --mode points|corners|offline|images [--json OUT] [--trials N] [--seed S]
-//   selfview evaluate SCENARIO --mode corners [--supersamples N]
+//   selfview evaluate SCENARIO --mode corners [--supersamples N] [--pixel-fit-half PX]
 //   selfview evaluate SCENARIO --mode axxb [--quick] [--json OUT] [--png OUT] [--trials N] [--seed S]
 //   selfview sweep SCENARIO --max-mm 10 --steps 11 --json OUT --png OUT [--config-out FILE]
 #include <cstdio>
@@ -34,6 +34,7 @@ struct EvaluateArgs {
   std::string scenario, mode = "points", json_out, png_out;
   bool quick = false, quiet = false, per_trial = false;
   std::optional<int> trials, supersamples;
+  std::optional<double> pixel_fit_half;
   std::optional<std::uint64_t> seed;
   std::optional<double> sigma, cov_scale, bias_px, focal_excess;
 };
@@ -65,6 +66,7 @@ void run_evaluate(const EvaluateArgs& a) {
     if (a.trials) co.frames = *a.trials;
     co.seed = a.seed.value_or(s.seed);
     if (a.supersamples) co.supersamples = *a.supersamples;
+    if (a.pixel_fit_half) co.pixel_fit_half_px = *a.pixel_fit_half;
     const auto ev = selfview::detect::evaluate_corners(s, co);
     write_report(a, selfview::detect::to_json(ev), selfview::detect::format_table(ev));
   } else {
@@ -127,6 +129,10 @@ SELFVIEW_CLI_COMMAND(evaluate) {
                    "corners: the renderer's samples per edge pixel, a Fibonacci number (default 233; the "
                    "renderer's own default, 34, leaves an edge's truth about 1/80 px off)")
       ->check(CLI::PositiveNumber);
+  c->add_option("--pixel-fit-half", a->pixel_fit_half,
+                   "corners: the every-pixel edge fit's band, px either side of the edge at the nominal blur, "
+                   "on the PCC rows that run it (default 3.5; at least 1)")
+      ->check(CLI::Range(1.0, 1e3));
   c->add_option("--sigma-px", a->sigma, "corner noise in pixels (overrides the file)")
       ->check(CLI::NonNegativeNumber);
   c->add_flag("--quiet", a->quiet, "do not print the table");

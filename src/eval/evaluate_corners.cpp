@@ -175,8 +175,8 @@ sim::RenderOptions render_options(int supersamples) {
 }
 
 CornerStats run(const Scenario& s, const std::string& label, bool online, Prediction pred, int frames,
-                std::uint64_t seed, int supersamples) {
-  const sim::SelfViewSimulator sim(s, render_options(supersamples));
+                std::uint64_t seed, const CornerEvaluationOptions& o) {
+  const sim::SelfViewSimulator sim(s, render_options(o.supersamples));
   std::mt19937_64 rng(seed);
   CornerStats st;
   st.label = label;
@@ -188,6 +188,7 @@ CornerStats run(const Scenario& s, const std::string& label, bool online, Predic
   const Eigen::Isometry3d nominal = s.mount.cam_from_gripper();
   // The extractor as each path runs it: the on-line tracking's defaults, or the off-line PCC image's.
   CornerOptions co = online ? CornerOptions{} : offline_corner_options();
+  co.pixel_fit_half_px = o.pixel_fit_half_px;
   co.gamma = s.imaging.gamma;  // the camera's, as a user sets it (corner_gamma, calibrate-hand-eye --gamma)
   for (int i = 0; i < frames; ++i) {
     const auto d = sim.draw_disturbance(size_t(i) % s.cases.size(), rng);
@@ -385,11 +386,11 @@ eval::PointBound disc_centre_bound_in_image(const Scenario& s, const cv::Mat& ex
 CornerEvaluation evaluate_corners(const Scenario& s, const CornerEvaluationOptions& o) {
   CornerEvaluation ev;
   const int n = o.frames;
-  ev.rows.push_back(run(s, "on-line, true pose", true, Prediction::kTrue, n, o.seed, o.supersamples));
-  ev.rows.push_back(run(s, "on-line, stale (jump)", true, Prediction::kStale, n, o.seed, o.supersamples));
-  ev.rows.push_back(run(s, "on-line, acquisition", true, Prediction::kAcquire, n, o.seed, o.supersamples));
-  ev.rows.push_back(run(s, "PCC, true pose", false, Prediction::kTrue, n, o.seed + 1, o.supersamples));
-  ev.rows.push_back(run(s, "PCC, acquisition", false, Prediction::kAcquire, n, o.seed + 1, o.supersamples));
+  ev.rows.push_back(run(s, "on-line, true pose", true, Prediction::kTrue, n, o.seed, o));
+  ev.rows.push_back(run(s, "on-line, stale (jump)", true, Prediction::kStale, n, o.seed, o));
+  ev.rows.push_back(run(s, "on-line, acquisition", true, Prediction::kAcquire, n, o.seed, o));
+  ev.rows.push_back(run(s, "PCC, true pose", false, Prediction::kTrue, n, o.seed + 1, o));
+  ev.rows.push_back(run(s, "PCC, acquisition", false, Prediction::kAcquire, n, o.seed + 1, o));
   ev.disc_rows.push_back(run_discs(s, "plate view", false, n, o.seed + 5, o.supersamples));
   ev.disc_rows.push_back(run_discs(s, "PCC view (fingers on it)", true, n, o.seed + 6, o.supersamples));
   if (!o.degradation) return ev;
@@ -399,13 +400,13 @@ CornerEvaluation evaluate_corners(const Scenario& s, const CornerEvaluationOptio
     ev.disc_rows.push_back(run_discs(v, label, false, n, o.seed + 5, o.supersamples));
   int k = 0;
   for (const auto& [label, v] : imaging_variants(s, "on-line", {0.5, 1.0, 1.5}, {4.0, 8.0}))
-    ev.rows.push_back(run(v, label, true, Prediction::kTrue, n, o.seed + (k++ < 3 ? 2 : 3), o.supersamples));
+    ev.rows.push_back(run(v, label, true, Prediction::kTrue, n, o.seed + (k++ < 3 ? 2 : 3), o));
   for (const auto& [label, v] : harsh_variants(s, "on-line", false))
-    ev.rows.push_back(run(v, label, true, Prediction::kTrue, n, o.seed + 7, o.supersamples));
+    ev.rows.push_back(run(v, label, true, Prediction::kTrue, n, o.seed + 7, o));
   for (const auto& [label, v] : finger_variants(s, "on-line", true))
-    ev.rows.push_back(run(v, label, true, Prediction::kTrue, n, o.seed + 8, o.supersamples));
+    ev.rows.push_back(run(v, label, true, Prediction::kTrue, n, o.seed + 8, o));
   for (const auto& [label, v] : finger_variants(s, "PCC", false))
-    ev.rows.push_back(run(v, label, false, Prediction::kTrue, n, o.seed + 9, o.supersamples));
+    ev.rows.push_back(run(v, label, false, Prediction::kTrue, n, o.seed + 9, o));
   {
     // A block standing in front of the inner right back corner, placed from that corner so that it
     // stays between the fingers, 2 mm clear of the inner face, on every gripper: 10 mm wide along x,
@@ -425,7 +426,7 @@ CornerEvaluation evaluate_corners(const Scenario& s, const CornerEvaluationOptio
       v.scene.object_centre_in_gripper_m =
           corner->in_gripper + Eigen::Vector3d(inward * 0.007, frontward * 0.25 * D, -0.016);
       ev.rows.push_back(
-          run(v, "on-line, a corner occluded", true, Prediction::kTrue, n, o.seed + 4, o.supersamples));
+          run(v, "on-line, a corner occluded", true, Prediction::kTrue, n, o.seed + 4, o));
     }
   }
   {
@@ -436,7 +437,7 @@ CornerEvaluation evaluate_corners(const Scenario& s, const CornerEvaluationOptio
     Scenario v = s;
     v.scene.table_texture = 0.0;
     ev.rows.push_back(
-        run(v, "on-line, true pose, plain table", true, Prediction::kTrue, n, o.seed, o.supersamples));
+        run(v, "on-line, true pose, plain table", true, Prediction::kTrue, n, o.seed, o));
   }
   return ev;
 }

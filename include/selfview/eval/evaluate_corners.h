@@ -75,6 +75,9 @@ struct CornerEvaluationOptions {
   /// renderer's default (34) it is about 1/80 px rms, near an edge's own
   /// bound (0.008-0.01 px); at 233 it is well below it (test_render).
   int supersamples = 233;
+  /// The every-pixel fit's band (CornerOptions::pixel_fit_half_px) where the
+  /// extractor runs that fit: the PCC rows, as the off-line calibration does.
+  double pixel_fit_half_px = CornerOptions{}.pixel_fit_half_px;
 };
 
 /// Rows: on-line and PCC frames (both disturbance cases alternating) with
