@@ -408,7 +408,7 @@ TEST(Render, MoreSupersamplesResolveEdgesFiner) {
 // coverage of one row against the analytic one. At the renderer's default lattice (34) the worst is
 // near 1/(2 N) = 0.015 px, as large as a fingertip edge's Cramér-Rao bound on the scenarios
 // (0.008-0.01 px at the paper's noise over a 100 px stretch, docs/crb.md); the corner evaluation
-// renders with 233 (detect::CornerEvaluationOptions::supersamples), which leaves a few thousandths.
+// evaluations render with sim::kEvaluationSupersamples (233), which leaves a few thousandths.
 TEST(Render, AnEdgeAlignedWithThePixelGridIsAsExactAsTheLattice) {
   const CameraModel cam = CameraModel::paper(64, 16, 962.0, 0.0);
   const double z = 0.2;
@@ -437,12 +437,13 @@ TEST(Render, AnEdgeAlignedWithThePixelGridIsAsExactAsTheLattice) {
     }
     return worst;
   };
-  const double coarse = worst_offset(RenderOptions{}.supersamples), fine = worst_offset(233);
+  const double coarse = worst_offset(RenderOptions{}.supersamples),
+               fine = worst_offset(kEvaluationSupersamples);
   std::printf("[          ] an edge along the pixel grid, worst offset over 40 phases: %.4f px at %d "
-              "samples, %.4f px at 233\n",
-              coarse, RenderOptions{}.supersamples, fine);
+              "samples, %.4f px at %d\n",
+              coarse, RenderOptions{}.supersamples, fine, kEvaluationSupersamples);
   EXPECT_GT(coarse, 0.008);  // 1/(2 N) = 0.0147 for N = 34
-  EXPECT_LT(fine, 0.003);    // 1/(2 N) = 0.0021
+  EXPECT_LT(fine, 0.003);    // 1/(2 N) = 0.0021 for N = 233
 }
 
 TEST(Render, DiscEllipseCentreIsOffTheProjectedCentreAsPerspectivePredicts) {

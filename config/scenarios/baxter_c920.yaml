@@ -79,10 +79,11 @@ imaging:                    # a webcam in office light
 noise:
   corner_sigma_px: 0.06
   # The PCC corners' detector-covariance scale measured on this set-up (`evaluate --mode offline
-  # --trials 150 --seed 7`: 1.138; the paper's scenario measures 0.99 and Franka's 1.07 in the same
-  # way); the single-view focal excess stays at its default (0.64): the discs' f scatter is 1.81
-  # times the white-noise prediction here over 100 trials, near the 1.64 the default gives.
-  pcc_corner_cov_scale: 1.14
+  # --trials 150 --seed 7`: 1.174; the paper's scenario measures 0.98 and Franka's 1.06 in the same
+  # way); the single-view focal excess stays at its default (0.64): the discs' f scatter is 1.17
+  # times the white-noise prediction here in the same run ("single_view_focal"), under the 1.64 the
+  # default gives, so the default is conservative.
+  pcc_corner_cov_scale: 1.17
 
 # 100 trials a case, not the paper's 20: these cases have no paper cells, and their targets are the
 # bound (1.3x the CRLB). An rms over n trials is uncertain by about 1/sqrt(2n): 16 % over 20 trials,

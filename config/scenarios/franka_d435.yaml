@@ -79,10 +79,10 @@ imaging:                    # a 1.4 um pixel: fewer electrons per grey than the 
 noise:
   corner_sigma_px: 0.07
   # The PCC corners' detector-covariance scale measured on this set-up (`evaluate --mode offline
-  # --trials 150 --seed 7`: 1.071); the single-view focal excess stays at its default (0.64): the
-  # discs' f scatter is about the white-noise prediction here (0.96 over 7 trials), so the default
-  # is conservative, and so few trials cannot set it.
-  pcc_corner_cov_scale: 1.07
+  # --trials 150 --seed 7`: 1.057); the single-view focal excess stays at its default (0.64): the
+  # discs' f scatter is 1.60 times the white-noise prediction in the same run ("single_view_focal"),
+  # near the 1.64 the default gives.
+  pcc_corner_cov_scale: 1.06
 
 # 100 trials a case, not the paper's 20: these cases have no paper cells, and their targets are the
 # bound (1.3x the CRLB). An rms over n trials is uncertain by about 1/sqrt(2n): 16 % over 20 trials,

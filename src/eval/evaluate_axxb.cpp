@@ -347,7 +347,7 @@ AxxbEvaluation evaluate_axxb(const Scenario& s, const AxxbEvaluationOptions& o) 
   ev.method_order.push_back(kVisp);
   ev.method_order.push_back(kPcc);
 
-  const sim::SelfViewSimulator sim(s);
+  const sim::SelfViewSimulator sim(s, sim::evaluation_render_options());
   Measurer meas{sim, {}};
   meas.pattern.cols = s.plate.cols;
   meas.pattern.rows = s.plate.rows;

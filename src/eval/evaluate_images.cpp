@@ -112,7 +112,7 @@ ImageEvaluation evaluate_images(const Scenario& scenario, const ImageEvaluationO
       c.tcp_displacement_m = *opt.tcp_displacement_m;
       c.spread = 0.0;
     }
-  const sim::SelfViewSimulator sim(s);
+  const sim::SelfViewSimulator sim(s, sim::evaluation_render_options());
   ImageEvaluation ev;
   ev.filter_frames = std::max(1, opt.filter_frames);
   const std::uint64_t seed = opt.seed.value_or(s.seed);

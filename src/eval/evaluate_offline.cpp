@@ -183,7 +183,7 @@ OfflineEvaluation evaluate_offline(const Scenario& s, const OfflineEvaluationOpt
   OfflineEvaluation ev;
   ev.options = options;
   ev.scenario = s.name;
-  const sim::SelfViewSimulator simulator(s);
+  const sim::SelfViewSimulator simulator(s, sim::evaluation_render_options());
   detect::PlatePattern pattern;
   pattern.kind = detect::PlatePattern::Kind::kCircles;
   pattern.cols = s.plate.cols;

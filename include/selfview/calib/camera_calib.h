@@ -75,8 +75,8 @@ struct CameraCalibOptions {
 /// noise of the same rms give the prediction (ratio 1.0). Measured by
 /// `selfview evaluate config/scenarios/paper.yaml --mode offline --trials N
 /// --seed S` ("single_view_focal": variance ratio - 1 of the PCC image's
-/// disc-only fit): 0.64 (N 100, S 7; the value taken), 0.72 (300, 7), 0.58
-/// (300, 1995); each uncertain by about +-0.1 (2 / sqrt(2N) of the ratio).
+/// disc-only fit): 0.52 (N 150, S 7) and 0.64 (150, 1995; the value taken),
+/// each uncertain by about +-0.1 (2 / sqrt(2N) of the ratio).
 constexpr double kDiscFocalExcessVariance = 0.64;
 
 struct CameraCalibResult {

@@ -55,14 +55,15 @@ class HandEyeError : public std::runtime_error {
 /// scenario sets its own as `noise.pcc_corner_cov_scale`
 /// (Scenario::pcc_corner_cov_scale, hand_eye_options()).
 /// The scale is measured about each corner's own mean error: every corner
-/// also has a steady offset of its own (0.011 px rms per coordinate over the
-/// six), which is not white noise. Modelled as independent white noise
+/// also has a steady offset of its own (0.002-0.003 px rms per coordinate
+/// over the six here, 0.005-0.009 px on the Baxter and Franka scenarios, in
+/// the same runs), which is not white noise. Modelled as independent white noise
 /// (kPccCornerBiasPx > 0) it over-predicts the rotation (the offsets mostly
 /// shift the gripper, they hardly turn it), so it is left out (0) and its
 /// effect shows as the TCP's mean error in `selfview evaluate --mode
 /// offline`. Measured by `selfview evaluate config/scenarios/paper.yaml
 /// --mode offline --trials N --seed S` ("corner_noise": cov_scale, bias_px),
-/// seeds the README's figures do not use: 0.97-0.99 (N 150, S 7 and 1995),
+/// seeds the README's figures do not use: 0.98 and 0.99 (N 150, S 7 and 1995),
 /// with the off-line extractor's every-pixel line fit
 /// (detect::offline_corner_options), whose corners scatter less than the
 /// scan-line fit's covariance predicts. Remeasure when the extractor or the

@@ -74,7 +74,7 @@ struct CornerEvaluationOptions {
   /// that error is the same in every row, so a line fit keeps it. At the
   /// renderer's default (34) it is about 1/80 px rms, near an edge's own
   /// bound (0.008-0.01 px); at 233 it is well below it (test_render).
-  int supersamples = 233;
+  int supersamples = sim::kEvaluationSupersamples;
   /// The every-pixel fit's band (CornerOptions::pixel_fit_half_px) where the
   /// extractor runs that fit: the PCC rows, as the off-line calibration does.
   double pixel_fit_half_px = CornerOptions{}.pixel_fit_half_px;

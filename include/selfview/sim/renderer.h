@@ -127,9 +127,18 @@ struct Scene {
   float background = 0.1f;  ///< radiance of rays that hit nothing
 };
 
+/// The lattice of the evaluations' frames (RenderOptions::supersamples): an
+/// edge along the pixel grid falls at the same phase in every row, so the
+/// lattice's error in its coverage (up to 1/(2 N) px) stays in a line fitted
+/// to it. At 233 it is about 0.002 px, well under a fingertip edge's bound
+/// (0.008-0.01 px); at the default 34 it is 0.015 px (test_render).
+constexpr int kEvaluationSupersamples = 233;
+
 struct RenderOptions {
   /// Samples per supersampled pixel, on a Fibonacci lattice (N-rooks: an
   /// axis-aligned edge is resolved to 1/N of a pixel). Must be a Fibonacci number.
+  /// The default is the node's simulated camera's, which renders in real
+  /// time; the evaluations render with kEvaluationSupersamples.
   int supersamples = 34;
   /// Coarse-pass tile size in pixels: a primitive must cover at least one
   /// coarse sample within a tile's 3x3 neighbourhood to be tested there.
@@ -145,6 +154,13 @@ struct RenderOptions {
   /// with the pixel grid.) 0: none, the box-integrated radiance.
   double psf_sigma_px = 0.0;
 };
+
+/// The evaluations' renderer: RenderOptions with kEvaluationSupersamples.
+inline RenderOptions evaluation_render_options() {
+  RenderOptions o;
+  o.supersamples = kEvaluationSupersamples;
+  return o;
+}
 
 struct RenderStats {
   int supersampled_pixels = 0;
