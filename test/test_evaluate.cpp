@@ -227,12 +227,12 @@ TEST(CornerEvaluation, ReportsCornersAndDiscsAgainstTheTruth) {
 // edge's offset at the corner has the bound 1 / (k w) over the stretch the extractor scans
 // (docs/crb.md); an estimator that finds each pixel run's two levels from its own pixels keeps the
 // share r of k (eval::level_nuisance_efficiency over the band the edge's line was fitted to,
-// CornerQuality::band_half_px: +-3.5 px, times the blur's scale for a blurrier edge). On the on-line frames of two scenarios the
-// every-pixel fit comes within 1.1-1.3 of that reduced bound (three noise seeds), and the scan lines
-// alone, which see about a third of the runs, scatter 1.5-1.7 times it. On a PCC image the fit is at
-// 1.3-1.9: the dark discs beside the fingertip edges. The runs next to a disc are not a step and
-// are left out. With discs of the plate's own shade, the same PCC images are as near as the on-line
-// frames.
+// CornerQuality::band_half_px: +-3.5 px, times the blur's scale for a blurrier edge). On the on-line
+// frames of two scenarios the every-pixel fit comes within 1.1-1.3 of that reduced bound (three noise
+// seeds), and the scan lines alone, which see about a third of the runs, scatter 1.5-1.7 times it. On
+// a PCC image the fit is at 1.3-1.9: the dark discs beside the fingertip edges. The runs next to a
+// disc are not a step and are left out. With discs of the plate's own shade, the same PCC images are
+// as near as the on-line frames.
 TEST(CornerEvaluation, TheEveryPixelFitScattersNearTheBoundLessTheLevels) {
   struct Fit {
     const char* name;
@@ -248,9 +248,7 @@ TEST(CornerEvaluation, TheEveryPixelFitScattersNearTheBoundLessTheLevels) {
       const bool online = view[0] == 'o', plain = std::string(view).find("plain") != std::string::npos;
       Scenario s = scenario;
       if (plain) s.scene.disc_albedo = s.scene.plate_albedo;
-      sim::RenderOptions ro;
-      ro.supersamples = detect::CornerEvaluationOptions{}.supersamples;
-      const sim::SelfViewSimulator sim(s, ro);
+      const sim::SelfViewSimulator sim(s, sim::evaluation_render_options());
       // On-line frames with both fits on the same noisy images; PCC images with the every-pixel fit,
       // as the off-line calibration runs it.
       std::vector<Fit> fits = {{"every pixel", detect::offline_corner_options()}};

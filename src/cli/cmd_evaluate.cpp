@@ -130,8 +130,8 @@ SELFVIEW_CLI_COMMAND(evaluate) {
                    "renderer's own default, 34, leaves an edge's truth about 1/80 px off)")
       ->check(CLI::PositiveNumber);
   c->add_option("--pixel-fit-half", a->pixel_fit_half,
-                   "corners: the every-pixel edge fit's band, px either side of the edge at the nominal blur, "
-                   "on the PCC rows that run it (default 3.5; at least 1)")
+                   "corners: the every-pixel edge fit's band, px either side of the edge at the nominal "
+                   "blur, on the PCC rows that run it (default 3.5; at least 1)")
       ->check(CLI::Range(1.0, 1e3));
   c->add_option("--sigma-px", a->sigma, "corner noise in pixels (overrides the file)")
       ->check(CLI::NonNegativeNumber);

@@ -167,16 +167,10 @@ eval::PointBound disc_crb(const Scenario& s, const SpreadTable& spread, const cv
   return eval::disc_centre_bound(samples);
 }
 
-/// The renderer of a row's frames: the scenario's PSF, and `supersamples` per edge pixel.
-sim::RenderOptions render_options(int supersamples) {
-  sim::RenderOptions ro;
-  ro.supersamples = supersamples;
-  return ro;
-}
 
 CornerStats run(const Scenario& s, const std::string& label, bool online, Prediction pred, int frames,
                 std::uint64_t seed, const CornerEvaluationOptions& o) {
-  const sim::SelfViewSimulator sim(s, render_options(o.supersamples));
+  const sim::SelfViewSimulator sim(s, sim::evaluation_render_options(o.supersamples));
   std::mt19937_64 rng(seed);
   CornerStats st;
   st.label = label;
@@ -257,7 +251,7 @@ CornerStats run(const Scenario& s, const std::string& label, bool online, Predic
 
 CornerStats run_discs(const Scenario& s, const std::string& label, bool pcc, int frames, std::uint64_t seed,
                       int supersamples) {
-  const sim::SelfViewSimulator sim(s, render_options(supersamples));
+  const sim::SelfViewSimulator sim(s, sim::evaluation_render_options(supersamples));
   std::mt19937_64 rng(seed);
   char spec[128];
   std::snprintf(spec, sizeof spec, "circles:%dx%d:%.17g:%.17g", s.plate.cols, s.plate.rows, s.plate.pitch_m,

@@ -57,9 +57,9 @@ class HandEyeError : public std::runtime_error {
 /// The scale is measured about each corner's own mean error: every corner
 /// also has a steady offset of its own (0.002-0.003 px rms per coordinate
 /// over the six here, 0.005-0.009 px on the Baxter and Franka scenarios, in
-/// the same runs), which is not white noise. Modelled as independent white noise
-/// (kPccCornerBiasPx > 0) it over-predicts the rotation (the offsets mostly
-/// shift the gripper, they hardly turn it), so it is left out (0) and its
+/// the same runs), which is not white noise. Modelled as independent white
+/// noise (kPccCornerBiasPx > 0) it over-predicts the rotation (the offsets
+/// mostly shift the gripper, they hardly turn it), so it is left out (0) and its
 /// effect shows as the TCP's mean error in `selfview evaluate --mode
 /// offline`. Measured by `selfview evaluate config/scenarios/paper.yaml
 /// --mode offline --trials N --seed S` ("corner_noise": cov_scale, bias_px),

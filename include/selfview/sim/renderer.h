@@ -155,10 +155,11 @@ struct RenderOptions {
   double psf_sigma_px = 0.0;
 };
 
-/// The evaluations' renderer: RenderOptions with kEvaluationSupersamples.
-inline RenderOptions evaluation_render_options() {
+/// The evaluations' renderer: RenderOptions with `supersamples` per edge
+/// pixel (kEvaluationSupersamples unless an evaluation is told otherwise).
+inline RenderOptions evaluation_render_options(int supersamples = kEvaluationSupersamples) {
   RenderOptions o;
-  o.supersamples = kEvaluationSupersamples;
+  o.supersamples = supersamples;
   return o;
 }
 
