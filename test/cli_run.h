@@ -9,15 +9,12 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "test_files.h"
+
 namespace selfview::test {
 
-/// An empty directory `name` under gtest's temporary directory (removed first if it exists).
-inline std::string fresh_tmpdir(const std::string& name) {
-  const std::filesystem::path p = std::filesystem::path(::testing::TempDir()) / name;
-  std::filesystem::remove_all(p);
-  std::filesystem::create_directories(p);
-  return p.string();
-}
+/// An empty directory of the running test's own, removed when the process ends (fresh_test_dir).
+inline std::string fresh_tmpdir(const std::string& name) { return fresh_test_dir(name).string(); }
 
 /// `selfview ARGS` (SELFVIEW_CLI), its output discarded; std::system's status.
 inline int run_cli_quietly(const std::string& args) {

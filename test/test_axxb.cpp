@@ -15,6 +15,7 @@
 #include "selfview/eval/evaluate_axxb.h"
 #include "selfview/lie.h"
 #include "selfview/sim/arm.h"
+#include "test_files.h"
 
 using namespace selfview;
 
@@ -211,9 +212,7 @@ TEST(EvaluateAxxb, OnlinePartComparesOneFrameWithAFullRecalibration) {
 
 TEST(Cli, AxxbOptionsAreRefusedByTheOtherModes) {
   namespace fs = std::filesystem;
-  const fs::path dir = fs::path(::testing::TempDir()) / "selfview_cli_axxb";
-  fs::remove_all(dir);
-  fs::create_directories(dir);
+  const fs::path dir = selfview::test::fresh_test_dir("selfview_cli_axxb");
   const std::string err = (dir / "err.txt").string();
   const std::string cmd = std::string(SELFVIEW_CLI) + " evaluate " + kPaper + " --mode points --trials 2 --quiet --png " +
                           (dir / "x.png").string() + " 2> " + err;

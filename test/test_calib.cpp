@@ -20,6 +20,7 @@
 #include "selfview/calib/hand_eye.h"
 #include "selfview/detect/plate.h"
 #include "selfview/sim/self_viewing.h"
+#include "test_files.h"
 
 using namespace selfview;
 using namespace selfview::calib;
@@ -313,8 +314,7 @@ TEST(CameraCalib, OpenCvSampleChessboardsAsWellAsOpenCv) {
     if (fs::exists(dir / name)) images.push_back((dir / name).string());
   }
   ASSERT_GE(images.size(), 10u) << "OpenCV's sample images are missing: apt-get install opencv-doc";
-  const fs::path out = fs::path(::testing::TempDir()) / "opencv_sample";
-  fs::create_directories(out);
+  const fs::path out = selfview::test::fresh_test_dir("opencv_sample");
   std::string args = "calibrate-camera --pattern chessboard:9x6:0.025 --out " + (out / "camera.yaml").string() +
                      " --json " + (out / "camera.json").string();
   for (const auto& i : images) args += " " + i;
@@ -355,8 +355,7 @@ TEST(CameraCalib, OpenCvSampleChessboardsAsWellAsOpenCv) {
 
 // ---------------------------------------------------------------- end to end
 TEST(CalibCli, RenderCalibrateCameraThenHandEyeMatchesTheTruth) {
-  const fs::path dir = fs::path(::testing::TempDir()) / "calib_e2e";
-  fs::remove_all(dir);
+  const fs::path dir = selfview::test::fresh_test_dir("calib_e2e");
   const std::string scen = test::paper_scenario_path();
   ASSERT_EQ(run("render " + scen + " --kind plate --count 5 --seed 11 --out " + (dir / "plate").string()), 0);
   ASSERT_EQ(run("render " + scen + " --kind pcc --count 1 --seed 12 --out " + (dir / "pcc").string()), 0);
@@ -478,9 +477,7 @@ TEST(HandEye, TheExtractorIsToldThePlateUnderTheFingertips) {
 }
 
 TEST(CalibCli, BadInputsGiveClearErrorsAndWriteNothing) {
-  const fs::path dir = fs::path(::testing::TempDir()) / "calib_bad";
-  fs::remove_all(dir);
-  fs::create_directories(dir);
+  const fs::path dir = selfview::test::fresh_test_dir("calib_bad");
   const std::string scen = test::paper_scenario_path();
   ASSERT_EQ(run("render " + scen + " --kind plate --count 1 --seed 5 --out " + (dir / "plate").string()), 0);
   ASSERT_EQ(run("render " + scen + " --kind pcc --count 1 --seed 6 --out " + (dir / "pcc").string()), 0);

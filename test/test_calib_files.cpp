@@ -243,8 +243,7 @@ TEST(CalibFiles, HandEyeRoundTrip) {
 }
 
 TEST(CalibFiles, ExportConfigCommandWritesTheScenarioTruth) {
-  const fs::path dir = fs::path(::testing::TempDir()) / "export_config";
-  fs::remove_all(dir);
+  const fs::path dir = selfview::test::fresh_test_dir("export_config");
   const std::string cmd = std::string(SELFVIEW_CLI) + " export-config " + test::paper_scenario_path() + " --out " +
                           dir.string() + " > /dev/null";
   ASSERT_EQ(std::system(cmd.c_str()), 0);

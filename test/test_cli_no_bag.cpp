@@ -8,11 +8,12 @@
 
 #include <unistd.h>
 
+#include "test_files.h"
+
 namespace fs = std::filesystem;
 
 TEST(CliWithoutRos, BagIsRefusedSayingWhy) {
-  const fs::path d = fs::path(::testing::TempDir()) / ("cli_no_bag_" + std::to_string(::getpid()));
-  fs::create_directories(d);
+  const fs::path d = selfview::test::fresh_test_dir("cli_no_bag");
   const fs::path bag = d / "some.bag", log = d / "log", out = d / "camera.yaml";
   std::ofstream(bag) << "#ROSBAG V2.0\n";
   const std::string cmd = std::string(SELFVIEW_CLI) + " calibrate-camera --pattern circles:8x8:0.010:0.005 --bag " +

@@ -25,6 +25,7 @@
 #include "selfview/sim/renderer.h"
 #include "selfview/sim/self_viewing.h"
 #include "paper_scenario.h"
+#include "test_files.h"
 
 using namespace selfview;
 using namespace selfview::detect;
@@ -886,8 +887,7 @@ TEST(Corners, ReportTheBandEachLineWasFittedTo) {
 
 TEST(Cli, DetectPlateAndCornersWriteJson) {
   namespace fs = std::filesystem;
-  const fs::path dir = fs::path(::testing::TempDir()) / "selfview_detect";
-  fs::remove_all(dir);
+  const fs::path dir = selfview::test::fresh_test_dir("selfview_detect");
   const std::string cli = SELFVIEW_CLI, scen = std::string(SELFVIEW_SOURCE_DIR) + "/config/scenarios/paper.yaml";
   const auto run = [&](const std::string& args) { return std::system((cli + " " + args + " > /dev/null 2>&1").c_str()); };
   ASSERT_EQ(run("render " + scen + " --kind pcc --count 1 --out " + dir.string()), 0);

@@ -14,6 +14,7 @@
 #include "selfview/online/options_file.h"
 #include "selfview/sim/self_viewing.h"
 #include "synthetic.h"
+#include "test_files.h"
 
 namespace selfview {
 namespace {
@@ -375,7 +376,7 @@ TEST(OnlineCalibrator, OptionsFileRoundTripAndErrors) {
   o.corners.gamma = 2.2;
   o.max_corner_std_sigmas = 4.5;
   o.weigh_corners_by_covariance = false;
-  const std::string dir = ::testing::TempDir();
+  const std::string dir = selfview::test::test_dir("online_options").string();
   const std::string good = dir + "/online_ok.yaml", unknown = dir + "/online_unknown.yaml";
   write_file_atomic(good, online::online_options_yaml(o, "test"));
   const OnlineOptions back = online::load_online_options(good);

@@ -13,6 +13,7 @@
 #include "selfview/sim/imaging.h"
 #include "selfview/sim/self_viewing.h"
 #include "paper_scenario.h"
+#include "test_files.h"
 
 using namespace selfview;
 using namespace selfview::sim;
@@ -590,8 +591,7 @@ TEST(Render, FingertipEdgeContrastIsThatOfAnIndustrialCcd) {
 
 TEST(Cli, RenderWritesPngsAndGroundTruth) {
   namespace fs = std::filesystem;
-  const fs::path dir = fs::path(::testing::TempDir()) / "selfview_render";
-  fs::remove_all(dir);
+  const fs::path dir = selfview::test::fresh_test_dir("selfview_render");
   const std::string cmd = std::string(SELFVIEW_CLI) + " render " + kPaper +
                           " --kind online --case table2 --sequence --count 2 --out " + dir.string() + " > /dev/null";
   ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;

@@ -8,6 +8,7 @@
 
 #include "selfview/scenario.h"
 #include "synthetic.h"
+#include "test_files.h"
 
 using namespace selfview;
 
@@ -26,9 +27,7 @@ std::string variant(const std::string& pattern, const std::string& replacement) 
                                                  std::regex_constants::format_first_only);
   EXPECT_NE(changed, text) << "pattern did not match: " << pattern;
   // One file per test and process: ctest runs this file's tests in parallel.
-  const std::string path = ::testing::TempDir() + "/scenario_variant_" +
-                           ::testing::UnitTest::GetInstance()->current_test_info()->name() + "_" +
-                           std::to_string(::getpid()) + ".yaml";
+  const std::string path = selfview::test::test_tmp_path("scenario_variant", "scenario.yaml");
   std::ofstream(path) << changed;
   return path;
 }

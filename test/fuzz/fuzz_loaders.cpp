@@ -19,12 +19,15 @@
 
 namespace {
 
-// The loaders take a path: the input goes to one file per process under TMPDIR.
+// The loaders take a path: the input goes to one file per process under TMPDIR, removed when
+// the fuzzer exits.
 const std::string& input_path() {
   static const std::string p = [] {
     const char* dir = std::getenv("TMPDIR");
     return std::string(dir && *dir ? dir : "/tmp") + "/selfview-fuzz-" + std::to_string(getpid()) + ".input";
   }();
+  static const bool removed_at_exit = [] { return std::atexit([] { std::remove(p.c_str()); }) == 0; }();
+  (void)removed_at_exit;
   return p;
 }
 

@@ -18,17 +18,15 @@
 #include <sensor_msgs/Image.h>
 
 #include "paper_scenario.h"
+#include "test_files.h"
 
 namespace fs = std::filesystem;
 using nlohmann::json;
 
 namespace {
 
-fs::path dir() {
-  static const fs::path d = fs::path(::testing::TempDir()) / ("bag_input_" + std::to_string(::getpid()));
-  fs::create_directories(d);
-  return d;
-}
+/// The running test's own directory (selfview::test::test_dir).
+fs::path dir() { return selfview::test::test_dir("bag_input"); }
 
 std::string read(const fs::path& p) {
   std::ifstream in(p);

@@ -10,6 +10,8 @@
 
 #include <unistd.h>
 
+#include "test_files.h"
+
 namespace fs = std::filesystem;
 
 namespace {
@@ -31,8 +33,7 @@ int clean_bash(const std::string& script, const fs::path& log) {
 
 TEST(InstallTree, RosrunSelfviewWorksFromTheInstallTreeAlone) {
   const fs::path build = SELFVIEW_WS_BUILD_DIR, install = SELFVIEW_WS_INSTALL_DIR;
-  const fs::path d = fs::path(::testing::TempDir()) / ("install_tree_" + std::to_string(::getpid()));
-  fs::create_directories(d);
+  const fs::path d = selfview::test::fresh_test_dir("install_tree");
   ASSERT_EQ(clean_bash("/usr/bin/cmake --install " + build.string(), d / "install.log"), 0) << read(d / "install.log");
   ASSERT_TRUE(fs::exists(install / "setup.bash")) << install;
   ASSERT_TRUE(fs::exists(install / "lib/selfview/selfview"));

@@ -14,8 +14,11 @@ def find_exe(name):
 def exported_scenario(prefix, render=True):
     """A temporary directory with the paper scenario's camera.yaml, gripper.yaml,
     hand_eye.yaml and (render) one rendered on-line frame; returns (dir, grey
-    uint8 image or None, true cam_from_gripper 4x4 or None)."""
+    uint8 image or None, true cam_from_gripper 4x4 or None). The directory is removed when the
+    test process ends."""
+    import atexit
     import json
+    import shutil
     import subprocess
     import tempfile
 
@@ -24,6 +27,7 @@ def exported_scenario(prefix, render=True):
 
     pkg = rospkg.RosPack().get_path("selfview")
     d = tempfile.mkdtemp(prefix=prefix)
+    atexit.register(shutil.rmtree, d, ignore_errors=True)
     scenario = os.path.join(pkg, "config", "scenarios", "paper.yaml")
     subprocess.run([find_exe("selfview"), "export-config", scenario, "--out", d], check=True, capture_output=True)
     if not render:

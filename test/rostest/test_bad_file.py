@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
 """A missing or bad calibration file is a clear fatal error at start naming the file and key."""
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -28,6 +29,7 @@ class BadFile(unittest.TestCase):
     def setUp(self):
         self.pkg = rospkg.RosPack().get_path("selfview")
         self.dir = tempfile.mkdtemp(prefix="selfview_bad_")
+        self.addCleanup(shutil.rmtree, self.dir, ignore_errors=True)
         # A good set of files from the scenario, then one of them broken.
         subprocess.run([find_exe("selfview"), "export-config",
                         os.path.join(self.pkg, "config", "scenarios", "paper.yaml"), "--out", self.dir],

@@ -226,6 +226,7 @@ class DataSafety(unittest.TestCase):
         import shutil
         import tempfile
         d = tempfile.mkdtemp(prefix="selfview_cam_")
+        self.addCleanup(shutil.rmtree, d, ignore_errors=True)
         for f in ("camera.yaml", "gripper.yaml", "hand_eye.yaml"):
             shutil.copy(os.path.join(self.dir, f), d)
         cam = yaml.safe_load(open(os.path.join(d, "camera.yaml")))
