@@ -116,9 +116,7 @@ TEST(EvaluatePoints, JsonHasTheDocumentedShape) {
 
 TEST(Cli, EvaluateWritesJsonAtomicallyAndReportsBadInput) {
   namespace fs = std::filesystem;
-  const fs::path dir = fs::path(::testing::TempDir()) / "selfview_cli";
-  fs::remove_all(dir);
-  fs::create_directories(dir);
+  const fs::path dir = test::fresh_test_dir("selfview_cli");
   const fs::path out = dir / "out.json";
   const std::string cmd = std::string(SELFVIEW_CLI) + " evaluate " + kPaper +
                           " --mode points --trials 5 --quiet --json " + out.string();
@@ -157,6 +155,8 @@ TEST(CornerEvaluation, TheEveryPixelBandReachesThePccRows) {
   CornerEvaluationOptions wide = o;
   wide.pixel_fit_half_px = 6.0;
   const CornerEvaluation a = evaluate_corners(paper(), o), b = evaluate_corners(paper(), wide);
+  EXPECT_EQ(to_json(a)["supersamples"], 34);
+  EXPECT_EQ(to_json(b)["pixel_fit_half_px"], 6.0);
   ASSERT_EQ(a.rows.size(), b.rows.size());
   for (size_t i = 0; i < a.rows.size(); ++i) {
     const bool pcc = a.rows[i].label.rfind("PCC", 0) == 0;
@@ -168,7 +168,7 @@ TEST(CornerEvaluation, TheEveryPixelBandReachesThePccRows) {
     }
   }
   namespace fs = std::filesystem;
-  const std::string err = (fs::path(::testing::TempDir()) / "selfview_band_err.txt").string();
+  const std::string err = test::test_tmp_path("selfview_band", "err.txt");
   EXPECT_NE(std::system((std::string(SELFVIEW_CLI) + " evaluate " + kPaper +
                          " --mode corners --pixel-fit-half 0.5 --quiet > /dev/null 2> " + err)
                             .c_str()),
@@ -461,11 +461,43 @@ TEST(OfflineAccuracy, ShortRunMeetsTheTargetsWithMargin) {
   }
   EXPECT_GT(ev.corner_err_rms_px, 0.0);
   // The corner model's measurement: the extractor's covariance, scaled about
-  // each corner's mean, is near kPccCornerCovScale (1.19 over 300 trials).
+  // each corner's mean, is near kPccCornerCovScale (0.98).
   EXPECT_GT(ev.corner_cov_scale_measured, 0.8);
   EXPECT_LT(ev.corner_cov_scale_measured, 1.6);
   EXPECT_EQ(ev.single_view_focal_trials, o.trials);
   EXPECT_GT(ev.single_view_focal_variance_ratio, 0.0);
+}
+
+// The render lattice is an option of every mode that renders: it reaches the renderer (the same
+// trial on another lattice gives other numbers) and the JSON; a mode that does not render, or a
+// lattice the renderer cannot make, is refused with the option or the value named.
+TEST(OfflineAccuracy, TheRenderLatticeIsAnOptionOfTheModesThatRender) {
+  OfflineEvaluationOptions o;
+  o.trials = 1;
+  o.seed = 78;
+  o.plate_views = 3;
+  OfflineEvaluationOptions coarse = o;
+  coarse.supersamples = 34;
+  const OfflineEvaluation fine = evaluate_offline(paper(), o), c = evaluate_offline(paper(), coarse);
+  ASSERT_EQ(fine.rows.size(), c.rows.size());
+  for (size_t i = 0; i < fine.rows.size(); ++i)
+    EXPECT_NE(fine.rows[i].tcp_err_rms_mm, c.rows[i].tcp_err_rms_mm) << fine.rows[i].mode << " " << fine.rows[i].method;
+  EXPECT_EQ(to_json(fine)["supersamples"], sim::kEvaluationSupersamples);
+  EXPECT_EQ(to_json(c)["supersamples"], 34);
+
+  const std::string dir = tmpdir("lattice"), err = dir + "/err.txt";
+  const auto refusal = [&](const std::string& args) {
+    EXPECT_NE(std::system((std::string(SELFVIEW_CLI) + " evaluate " + kPaper + " " + args + " --quiet > /dev/null 2> " +
+                           err).c_str()),
+              0)
+        << args;
+    return test::read_file(err);
+  };
+  EXPECT_NE(refusal("--mode points --trials 2 --supersamples 34").find("--supersamples"), std::string::npos);
+  EXPECT_NE(refusal("--mode offline --trials 1 --pixel-fit-half 4").find("--pixel-fit-half"), std::string::npos);
+  const std::string bad = refusal("--mode offline --trials 1 --supersamples 35");
+  EXPECT_NE(bad.find("supersamples"), std::string::npos) << bad;
+  EXPECT_NE(bad.find("35"), std::string::npos) << bad;
 }
 }  // namespace offline_eval
 
@@ -473,9 +505,11 @@ TEST(OfflineAccuracy, ShortRunMeetsTheTargetsWithMargin) {
 TEST(EvaluateImages, HasThePointsModeShape) {
   const std::string dir = tmpdir("evaluate");
   const std::string out = dir + "/images.json";
-  ASSERT_EQ(run_cli_quietly("evaluate " + kPaper + " --mode images --trials 1 --quiet --json " + out), 0);
+  ASSERT_EQ(run_cli_quietly("evaluate " + kPaper + " --mode images --trials 1 --supersamples 34 --quiet --json " + out),
+            0);
   const auto j = read_json(out);
   EXPECT_EQ(j["mode"], "images");
+  EXPECT_EQ(j["supersamples"], 34);
   ASSERT_EQ(j["cases"].size(), 2u);
   for (const auto& c : j["cases"]) {
     for (const char* m : {"3P-U", "4P-U", "5P-U", "4P-R", "5P-R", "4P-I", "4P-A", "4P-F"}) {

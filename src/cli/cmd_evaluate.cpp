@@ -1,9 +1,10 @@
 // The test bench's commands: the evaluations and the sweep (src/eval/). A build
 // without the evaluations (SELFVIEW_BUILD_EVALUATIONS off) leaves this file out.
 //   selfview evaluate SCENARIO --mode points|corners|offline|images [--json OUT] [--trials N] [--seed S]
-//   selfview evaluate SCENARIO --mode corners [--supersamples N] [--pixel-fit-half PX]
+//   selfview evaluate SCENARIO --mode corners|offline|images|axxb [--supersamples N]
+//   selfview evaluate SCENARIO --mode corners [--pixel-fit-half PX]
 //   selfview evaluate SCENARIO --mode axxb [--quick] [--json OUT] [--png OUT] [--trials N] [--seed S]
-//   selfview sweep SCENARIO --max-mm 10 --steps 11 --json OUT --png OUT [--config-out FILE]
+//   selfview sweep SCENARIO --max-mm 10 --steps 11 --json OUT --png OUT [--config-out FILE] [--supersamples N]
 #include <cstdio>
 #include <iostream>
 #include <memory>
@@ -57,10 +58,15 @@ void run_evaluate(const EvaluateArgs& a) {
     oo.seed = a.seed.value_or(s.seed);
     if (a.sigma) oo.corner_sigma_px = *a.sigma;
     oo.per_trial = a.per_trial;
+    if (a.supersamples) oo.supersamples = *a.supersamples;
     const auto ev = selfview::calib::evaluate_offline(s, oo);
     write_report(a, selfview::calib::to_json(ev), selfview::calib::format_table(ev));
   } else if (a.mode == "images") {
-    selfview::online::run_evaluate_images(s, a.trials, a.seed, a.json_out, a.quiet);
+    selfview::online::ImageEvaluationOptions io;
+    io.trials = a.trials;
+    io.seed = a.seed;
+    if (a.supersamples) io.supersamples = *a.supersamples;
+    selfview::online::run_evaluate_images(s, io, a.json_out, a.quiet);
   } else if (a.mode == "corners") {
     selfview::detect::CornerEvaluationOptions co;
     if (a.trials) co.frames = *a.trials;
@@ -91,6 +97,7 @@ void run_evaluate_axxb(const EvaluateArgs& a) {
     o.view_counts = {4, 8};
   }
   if (a.trials) o.trials = *a.trials;
+  if (a.supersamples) o.supersamples = *a.supersamples;
   const auto ev = selfview::calib::evaluate_axxb(s, o);
   write_report(a, selfview::calib::to_json(ev), selfview::calib::format_table(ev));
   if (!a.png_out.empty()) {
@@ -126,8 +133,9 @@ SELFVIEW_CLI_COMMAND(evaluate) {
   c->add_option("--trials", a->trials, "trials per case (overrides the file)")->check(CLI::PositiveNumber);
   c->add_option("--seed", a->seed, "random seed (overrides the file)");
   c->add_option("--supersamples", a->supersamples,
-                   "corners: the renderer's samples per edge pixel, a Fibonacci number (default 233; the "
-                   "renderer's own default, 34, leaves an edge's truth about 1/80 px off)")
+                   "corners, offline, images, axxb: the renderer's samples per edge pixel, a Fibonacci number "
+                   "(default 233; 34, the node's simulated camera's, renders several times faster and leaves an "
+                   "edge's truth about 1/80 px off)")
       ->check(CLI::PositiveNumber);
   c->add_option("--pixel-fit-half", a->pixel_fit_half,
                    "corners: the every-pixel edge fit's band, px either side of the edge at the nominal "
@@ -150,6 +158,9 @@ SELFVIEW_CLI_COMMAND(evaluate) {
                  "offline: add every trial's errors, covariances and detections against the truth to the JSON");
 
   c->callback([a] {
+    if (a->supersamples && a->mode == "points")
+      throw std::invalid_argument("--supersamples is for the modes that render (corners, offline, images, axxb)");
+    if (a->pixel_fit_half && a->mode != "corners") throw std::invalid_argument("--pixel-fit-half is for --mode corners");
     if (a->mode == "axxb") return run_evaluate_axxb(*a);
     if (!a->png_out.empty() || a->quick) throw std::invalid_argument("--png and --quick are for --mode axxb");
     run_evaluate(*a);
@@ -173,6 +184,9 @@ SELFVIEW_CLI_COMMAND(online_sweep) {
   c->add_option("--json", a->json, "write the curves and the derived limits (atomically)");
   c->add_option("--png", a->png, "write the plot (atomically)");
   c->add_option("--config-out", a->config_out, "write the derived on-line options (e.g. config/online.yaml)");
+  c->add_option("--supersamples", a->sweep.supersamples,
+                "the renderer's samples per edge pixel, as evaluate's (default 233)")
+      ->check(CLI::PositiveNumber);
   c->callback([a] {
     const selfview::Scenario s = selfview::load_scenario(a->scenario);
     const auto r = selfview::online::sweep(s, a->sweep, [](const selfview::online::SweepResult& so_far) {

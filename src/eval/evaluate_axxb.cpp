@@ -347,7 +347,7 @@ AxxbEvaluation evaluate_axxb(const Scenario& s, const AxxbEvaluationOptions& o) 
   ev.method_order.push_back(kVisp);
   ev.method_order.push_back(kPcc);
 
-  const sim::SelfViewSimulator sim(s, sim::evaluation_render_options());
+  const sim::SelfViewSimulator sim(s, sim::evaluation_render_options(o.supersamples));
   Measurer meas{sim, {}};
   meas.pattern.cols = s.plate.cols;
   meas.pattern.rows = s.plate.rows;
@@ -612,6 +612,7 @@ nlohmann::json to_json(const AxxbEvaluation& e) {
           {"trials", o.trials},
           {"seed", o.seed},
           {"views", o.views},
+          {"supersamples", o.supersamples},
           {"view_counts", o.view_counts},
           {"typical_level", o.levels[size_t(o.typical_level)].name},
           {"levels", levels},

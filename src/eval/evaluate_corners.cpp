@@ -379,6 +379,8 @@ eval::PointBound disc_centre_bound_in_image(const Scenario& s, const cv::Mat& ex
 
 CornerEvaluation evaluate_corners(const Scenario& s, const CornerEvaluationOptions& o) {
   CornerEvaluation ev;
+  ev.supersamples = o.supersamples;
+  ev.pixel_fit_half_px = o.pixel_fit_half_px;
   const int n = o.frames;
   ev.rows.push_back(run(s, "on-line, true pose", true, Prediction::kTrue, n, o.seed, o));
   ev.rows.push_back(run(s, "on-line, stale (jump)", true, Prediction::kStale, n, o.seed, o));
@@ -452,7 +454,10 @@ nlohmann::json to_json(const CornerEvaluation& e) {
     d.push_back({{"label", r.label}, {"frames", r.frames}, {"truth_visible", r.truth_visible}, {"found", r.found},
                  {"invented", r.invented}, {"marginal", r.marginal}, {"rms_px", r.rms_px}, {"worst_px", r.worst_px},
                  {"crb_px", finite_or_null(r.crb_px)}});
-  return {{"corners", j}, {"discs", d}};
+  return {{"corners", j},
+          {"discs", d},
+          {"supersamples", e.supersamples},
+          {"pixel_fit_half_px", e.pixel_fit_half_px}};
 }
 
 std::string format_table(const CornerEvaluation& e) {

@@ -112,9 +112,10 @@ ImageEvaluation evaluate_images(const Scenario& scenario, const ImageEvaluationO
       c.tcp_displacement_m = *opt.tcp_displacement_m;
       c.spread = 0.0;
     }
-  const sim::SelfViewSimulator sim(s, sim::evaluation_render_options());
+  const sim::SelfViewSimulator sim(s, sim::evaluation_render_options(opt.supersamples));
   ImageEvaluation ev;
   ev.filter_frames = std::max(1, opt.filter_frames);
+  ev.supersamples = opt.supersamples;
   const std::uint64_t seed = opt.seed.value_or(s.seed);
   const std::vector<ImageMethod> methods = image_methods(s);
 
@@ -311,6 +312,7 @@ nlohmann::json to_json(const ImageEvaluation& e) {
   nlohmann::json j = selfview::to_json(e.truth);
   const nlohmann::json ref = selfview::to_json(e.paper_reference);
   j["filter_frames"] = e.filter_frames;
+  j["supersamples"] = e.supersamples;
   j["offline"] = {{"tcp_error_mm",
                    {e.offline_tcp_error_m.x() * 1e3, e.offline_tcp_error_m.y() * 1e3, e.offline_tcp_error_m.z() * 1e3}},
                   {"method", "calibrate_hand_eye (joint estimate) on one rendered PCC image, "
@@ -363,11 +365,8 @@ std::string format_table(const ImageEvaluation& e) {
   return o.str();
 }
 
-int run_evaluate_images(const Scenario& s, std::optional<int> trials, std::optional<std::uint64_t> seed,
-                        const std::string& json_out, bool quiet) {
-  ImageEvaluationOptions o;
-  o.trials = trials;
-  o.seed = seed;
+int run_evaluate_images(const Scenario& s, const ImageEvaluationOptions& o, const std::string& json_out,
+                        bool quiet) {
   const ImageEvaluation e = evaluate_images(s, o);
   if (!json_out.empty()) write_file_atomic(json_out, to_json(e).dump(2) + "\n");
   if (!quiet) std::cout << format_table(e);

@@ -183,7 +183,7 @@ OfflineEvaluation evaluate_offline(const Scenario& s, const OfflineEvaluationOpt
   OfflineEvaluation ev;
   ev.options = options;
   ev.scenario = s.name;
-  const sim::SelfViewSimulator simulator(s, sim::evaluation_render_options());
+  const sim::SelfViewSimulator simulator(s, sim::evaluation_render_options(options.supersamples));
   detect::PlatePattern pattern;
   pattern.kind = detect::PlatePattern::Kind::kCircles;
   pattern.cols = s.plate.cols;
@@ -356,6 +356,7 @@ nlohmann::json to_json(const OfflineEvaluation& e) {
           {"trials", e.options.trials},
           {"seed", e.options.seed},
           {"plate_views", e.options.plate_views},
+          {"supersamples", e.options.supersamples},
           {"corner_noise_assumed",
            e.options.corner_sigma_px > 0.0
                ? nlohmann::json{{"sigma_px", e.options.corner_sigma_px}}

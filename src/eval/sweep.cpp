@@ -114,6 +114,7 @@ SweepResult sweep(const Scenario& s, const SweepOptions& options,
     o.trials = options.trials;
     o.seed = options.seed;
     o.filter_frames = options.frames;
+    o.supersamples = options.supersamples;
     o.paper_reference = false;
     o.tcp_displacement_m = mm * 1e-3;
     const auto ev = evaluate_images(s, o);

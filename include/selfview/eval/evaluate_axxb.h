@@ -58,6 +58,7 @@
 
 #include "selfview/scenario.h"
 #include "selfview/sim/arm.h"
+#include "selfview/sim/renderer.h"
 
 namespace selfview::calib {
 
@@ -78,6 +79,9 @@ struct AxxbEvaluationOptions {
   int online_trials = 20;
   double settle_s = 1.0;   ///< per pose: the arm settles, the image is taken
   double joint_speed_rad_s = sim::kPumaLikeJointSpeedRadS;
+  /// The renderer's samples per edge pixel (sim::RenderOptions::supersamples, a Fibonacci
+  /// number): the truth is as exact as the lattice (CornerEvaluationOptions::supersamples).
+  int supersamples = sim::kEvaluationSupersamples;
 };
 
 struct ErrorStats {

@@ -61,6 +61,9 @@ struct CornerEvaluation {
   /// whole rim is seen, `found` detections of those, `invented` detections
   /// of a disc the truth calls hidden (rim occluded or cut by the border).
   std::vector<CornerStats> disc_rows;
+  /// The run's CornerEvaluationOptions::supersamples and pixel_fit_half_px.
+  int supersamples = 0;
+  double pixel_fit_half_px = 0.0;
 };
 
 struct CornerEvaluationOptions {

@@ -23,6 +23,7 @@
 
 #include "selfview/eval/evaluate_points.h"
 #include "selfview/scenario.h"
+#include "selfview/sim/renderer.h"
 
 namespace selfview::online {
 
@@ -36,6 +37,9 @@ struct ImageEvaluationOptions {
   /// Overrides every case's TCP displacement (metres; the sweep), spread 0.
   std::optional<double> tcp_displacement_m;
   bool paper_reference = true;        ///< also render and calibrate the disturbed PCC image
+  /// The renderer's samples per edge pixel (sim::RenderOptions::supersamples, a Fibonacci
+  /// number): the truth is as exact as the lattice (CornerEvaluationOptions::supersamples).
+  int supersamples = sim::kEvaluationSupersamples;
 };
 
 struct CaseTargets {
@@ -59,6 +63,7 @@ struct ImageEvaluation {
   std::vector<int> corners_found, corners_visible;
   std::vector<CaseTargets> targets;
   int filter_frames = 0;
+  int supersamples = 0;  ///< ImageEvaluationOptions::supersamples of the run
 };
 
 ImageEvaluation evaluate_images(const Scenario& s, const ImageEvaluationOptions& options = {});
@@ -73,7 +78,7 @@ double expected_max_abs_normal(int n);
 
 /// `selfview evaluate SCENARIO --mode images`: runs, writes the JSON (if
 /// json_out is not empty, atomically), prints the table unless quiet.
-int run_evaluate_images(const Scenario& s, std::optional<int> trials, std::optional<std::uint64_t> seed,
-                        const std::string& json_out, bool quiet);
+int run_evaluate_images(const Scenario& s, const ImageEvaluationOptions& options, const std::string& json_out,
+                        bool quiet);
 
 }  // namespace selfview::online

@@ -21,6 +21,7 @@
 #include "selfview/calib/camera_calib.h"
 #include "selfview/calib/hand_eye.h"
 #include "selfview/scenario.h"
+#include "selfview/sim/renderer.h"
 
 namespace selfview::calib {
 
@@ -37,6 +38,9 @@ struct OfflineEvaluationOptions {
   /// Keep a record of every trial (errors, covariances, the corner and disc
   /// detections against the truth) for analysing the noise model.
   bool per_trial = false;
+  /// The renderer's samples per edge pixel (sim::RenderOptions::supersamples, a Fibonacci
+  /// number): the truth is as exact as the lattice (CornerEvaluationOptions::supersamples).
+  int supersamples = sim::kEvaluationSupersamples;
 };
 
 struct OfflineModeStats {

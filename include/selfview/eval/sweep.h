@@ -16,6 +16,7 @@
 
 #include "selfview/online/calibrator.h"
 #include "selfview/scenario.h"
+#include "selfview/sim/renderer.h"
 
 namespace selfview::online {
 
@@ -25,6 +26,7 @@ struct SweepOptions {
   int trials = 8;        ///< per case and displacement
   int frames = 4;        ///< for the filtered methods
   std::optional<std::uint64_t> seed;  ///< overrides the scenario's
+  int supersamples = sim::kEvaluationSupersamples;  ///< ImageEvaluationOptions::supersamples
 };
 
 struct SweepResult {
