@@ -78,11 +78,13 @@ imaging:                    # a 1.4 um pixel: fewer electrons per grey than the 
 
 noise:
   corner_sigma_px: 0.07
-  # The PCC corners' detector-covariance scale measured on this set-up (`evaluate --mode offline
-  # --trials 150 --seed 7`: 1.057); the single-view focal excess stays at its default (0.64): the
-  # discs' f scatter is 1.60 times the white-noise prediction in the same run ("single_view_focal"),
-  # near the 1.64 the default gives.
-  pcc_corner_cov_scale: 1.06
+  # The off-line noise model measured on this set-up, pooled over three runs of `evaluate --mode
+  # offline` at seeds other than the tables' (--seed 7 --trials 150, 11 and 13 at --trials 300):
+  # the PCC corners' detector-covariance scale ("corner_noise" cov_scale 1.057, 1.017, 1.020) and
+  # the single-view discs' excess f variance ("single_view_focal" 0.60, 0.47, 0.49; one run's is
+  # uncertain by about +-0.1). The paper's scenario measures 0.98 and 0.64, the Baxter's 1.21, 0.26.
+  pcc_corner_cov_scale: 1.03
+  disc_focal_excess_variance: 0.51
 
 # 100 trials a case, not the paper's 20: these cases have no paper cells, and their targets are the
 # bound (1.3x the CRLB). An rms over n trials is uncertain by about 1/sqrt(2n): 16 % over 20 trials,
