@@ -77,6 +77,7 @@ if(SELFVIEW_ROS)
     add_dependencies(test_bag_input selfview)
     # catkin_make install: `rosrun selfview selfview` from the install tree alone.
     selfview_add_gtest(test_install_tree test/ros/test_install_tree.cpp)
+    target_include_directories(test_install_tree PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/test)
     target_compile_definitions(test_install_tree PRIVATE SELFVIEW_WS_BUILD_DIR="${CMAKE_BINARY_DIR}"
                                SELFVIEW_WS_INSTALL_DIR="${CMAKE_INSTALL_PREFIX}")
     add_dependencies(test_install_tree selfview selfview_node selfview_nodelet)
