@@ -68,6 +68,15 @@ class HandEyeError : public std::runtime_error {
 /// (detect::offline_corner_options), whose corners scatter less than the
 /// scan-line fit's covariance predicts. Remeasure when the extractor or the
 /// camera changes.
+/// The corners are taken as independent, with one scale for all six. Neither
+/// holds exactly. Two corners on one finger edge each fit that edge over
+/// pixels they share, so their errors correlate: the left finger's two front
+/// corners along v at r = -0.50 (paper) and -0.51 (Franka). And the scale each
+/// corner's own scatter asks for ranges over 0.86-1.03 (paper) and 0.79-1.37
+/// (Franka), each within about 0.05, while all six together give 0.96 and 1.02
+/// (`selfview evaluate SCENARIO --mode offline --trials 120 --seed 31
+/// --per-trial --json F`, then `scripts/dev/corner-noise F`). The covariance
+/// check of `evaluate --mode offline` measures what that leaves.
 constexpr double kPccCornerCovScale = 0.98;
 constexpr double kPccCornerBiasPx = 0.0;
 
