@@ -1,4 +1,4 @@
-// The CLI from a test: a fresh temporary directory, a quiet run, its JSON output.
+// The CLI from a test: a quiet run, its JSON output.
 #pragma once
 
 #include <cstdlib>
@@ -9,12 +9,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
-#include "test_files.h"
-
 namespace selfview::test {
-
-/// An empty directory of the running test's own, removed when the process ends (fresh_test_dir).
-inline std::string fresh_tmpdir(const std::string& name) { return fresh_test_dir(name).string(); }
 
 /// `selfview ARGS` (SELFVIEW_CLI), its output discarded; std::system's status.
 inline int run_cli_quietly(const std::string& args) {

@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli_run.h"
+#include "test_files.h"
 #include "paper_scenario.h"
 #include "selfview/eval/crb.h"
 #include "selfview/eval/evaluate_corners.h"
@@ -29,7 +30,7 @@ namespace {
 const std::string kPaper = std::string(SELFVIEW_SOURCE_DIR) + "/config/scenarios/paper.yaml";
 const Scenario& paper() { return test::paper_scenario(); }
 
-std::string tmpdir(const std::string& name) { return test::fresh_tmpdir("selfview_evaluate_" + name); }
+std::string tmpdir(const std::string& name) { return test::fresh_test_dir("selfview_evaluate_" + name).string(); }
 using test::read_json;
 using test::run_cli_quietly;
 }  // namespace

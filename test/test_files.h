@@ -2,6 +2,7 @@
 // process ends, and reading a file back whole.
 #pragma once
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -45,10 +46,9 @@ inline std::filesystem::path test_dir(const std::string& prefix) {
   const std::filesystem::path d =
       std::filesystem::path(::testing::TempDir()) /
       (prefix + "_" + ::testing::UnitTest::GetInstance()->current_test_info()->name() + "_" + std::to_string(::getpid()));
-  if (!std::filesystem::exists(d)) {
-    std::filesystem::create_directories(d);
-    detail::scratch_dirs().dirs.push_back(d);
-  }
+  std::filesystem::create_directories(d);
+  auto& dirs = detail::scratch_dirs().dirs;
+  if (std::find(dirs.begin(), dirs.end(), d) == dirs.end()) dirs.push_back(d);
   return d;
 }
 

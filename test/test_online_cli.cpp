@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli_run.h"
+#include "test_files.h"
 #include "paper_scenario.h"
 #include "selfview/camera.h"
 #include "synthetic.h"
@@ -19,7 +20,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string tmpdir(const std::string& name) { return test::fresh_tmpdir("selfview_online_cli_" + name); }
+std::string tmpdir(const std::string& name) { return test::fresh_test_dir("selfview_online_cli_" + name).string(); }
 int run(const std::string& args) { return test::run_cli_quietly(args); }
 using test::read_json;
 

@@ -167,7 +167,6 @@ eval::PointBound disc_crb(const Scenario& s, const SpreadTable& spread, const cv
   return eval::disc_centre_bound(samples);
 }
 
-
 CornerStats run(const Scenario& s, const std::string& label, bool online, Prediction pred, int frames,
                 std::uint64_t seed, const CornerEvaluationOptions& o) {
   const sim::SelfViewSimulator sim(s, sim::evaluation_render_options(o.supersamples));
